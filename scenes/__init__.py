@@ -1,0 +1,1 @@
+"""Newton scene building: the Aliengo model, gate frames and ground, for N worlds."""

@@ -1,0 +1,43 @@
+"""Unitree Aliengo constants: the one place that names joints, limits, gains and the nominal pose.
+
+Figures come from Unitree's aliengo.urdf (masses, offsets, limits); torque limits are the motor figures the
+issue fixes (35.278 Nm hip/thigh, 44.4 Nm calf). Everything else in ConsJump reads them from here.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+MODEL_FILE = Path(__file__).parent / "assets" / "aliengo.xml"
+
+LEG_NAMES = ("FL", "FR", "RL", "RR")
+JOINT_KINDS = ("hip", "thigh", "calf")
+JOINT_NAMES = tuple(f"{leg}_{kind}_joint" for leg in LEG_NAMES for kind in JOINT_KINDS)
+FOOT_NAMES = tuple(f"{leg}_foot" for leg in LEG_NAMES)
+NUM_JOINTS = 12
+NUM_LEGS = 4
+
+# Kinematics (base frame: x forward, y left, z up).
+HIP_OFFSETS = np.array([[0.2399, 0.051], [0.2399, -0.051], [-0.2399, 0.051], [-0.2399, -0.051]])
+THIGH_OFFSET_Y = np.array([0.083, -0.083, 0.083, -0.083])  # hip joint -> thigh joint, along y
+THIGH_LENGTH = 0.25
+CALF_LENGTH = 0.25
+FOOT_RADIUS = 0.0265
+
+# Mass of the whole robot in the URDF (trunk 9.041 + imu 0.001 + 4 x (hip, thigh, calf, foot)).
+TOTAL_MASS = 20.638
+
+JOINT_LOWER = np.tile([-1.2217304764, -1.0471975512, -2.77507351067], NUM_LEGS)
+JOINT_UPPER = np.tile([1.2217304764, 4.18879020479, -0.645771823238], NUM_LEGS)
+TORQUE_LIMITS = np.tile([35.278, 35.278, 44.4], NUM_LEGS)
+VELOCITY_LIMITS = np.tile([20.0, 20.0, 16.0], NUM_LEGS)
+
+# Nominal standing pose: the action is an offset from it (hip 0, thigh 0.8 front / 1.0 rear, calf -1.5).
+NOMINAL_Q = np.array([0.0, 0.8, -1.5, 0.0, 0.8, -1.5, 0.0, 1.0, -1.5, 0.0, 1.0, -1.5])
+DEFAULT_KP = 40.0
+DEFAULT_KD = 1.0
+
+# Bodies whose contact with the ground ends an episode.
+FALL_BODY_KINDS = ("trunk", "hip", "thigh")

@@ -1,0 +1,1 @@
+"""Training runners and recipes on rsl_rl."""

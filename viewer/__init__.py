@@ -1,0 +1,1 @@
+"""Viser web viewer for rollouts."""
