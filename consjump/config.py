@@ -1,0 +1,144 @@
+"""Configuration dataclasses of the simulation and the low-level task. Defaults are SPEC's figures; every
+field can be overridden from the CLI (`--set section.field=value`)."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from consjump.kernels.rewards import TERMS
+
+
+@dataclass
+class SimConfig:
+    num_envs: int = 16
+    device: str = "cpu"
+    seed: int = 0
+    control_dt: float = 0.02  # 50 Hz policy
+    substeps: int = 4  # 4 x 5 ms physics
+    njmax: int = 100  # MuJoCo constraint rows per world
+    nconmax: int = 40  # MuJoCo contact points per world
+    contact_gap: float = 0.01  # m: contacts are generated within this distance
+    robot_file: str | None = None  # None: the built-in Aliengo (scenes/assets/aliengo.xml)
+    use_graph: bool = True  # capture the step in a Warp graph (CUDA graph on GPU)
+
+
+@dataclass
+class GateConfig:
+    """Gate ranges of SPEC; the frame's bar width (l_out - l_in) / 2 is our choice (the paper is silent)."""
+
+    enabled: bool = False
+    x: tuple[float, float] = (1.2, 6.0)
+    y: tuple[float, float] = (-1.8, 1.8)
+    z: tuple[float, float] = (0.5, 0.63)
+    l_out: tuple[float, float] = (0.7, 1.0)
+    bar_width: tuple[float, float] = (0.05, 0.12)
+    thickness: tuple[float, float] = (0.02, 0.1)
+
+
+@dataclass
+class ActuatorConfig:
+    kp: float = 40.0
+    kd: float = 1.0
+    action_scale: float = 0.25
+
+
+@dataclass
+class RandomizationConfig:
+    """Domain randomisation of SPEC. Mass is drawn once per world at build time; motor terms at every reset."""
+
+    added_mass: tuple[float, float] = (-2.0, 2.0)  # kg on the trunk
+    motor_strength: tuple[float, float] = (0.9, 1.1)
+    motor_offset: tuple[float, float] = (-0.02, 0.02)  # rad, added to the joint target
+    latency: tuple[float, float] = (0.0, 0.02)  # s, quantised to whole physics substeps
+
+
+@dataclass
+class CommandConfig:
+    v_x: tuple[float, float] = (0.0, 2.4)
+    v_y: tuple[float, float] = (-0.3, 0.3)
+    w_z: tuple[float, float] = (-1.57, 1.57)
+    resample_time: float = 10.0  # s; <= 0 samples only at reset
+
+
+@dataclass
+class RewardConfig:
+    weights: dict[str, float] = field(default_factory=lambda: {name: w for name, _, w in TERMS})
+    task_ratio: float = 0.8
+    style_ratio: float = 0.2
+    reg_ratio: float = 0.5
+    tracking_sharpness: float = 4.0  # the 4 in exp(-4 |error|^2)
+
+
+@dataclass
+class InitConfig:
+    base_height: float = 0.40
+    joint_noise: float = 0.05
+    yaw_range: float = 3.14159
+
+
+@dataclass
+class TerminationConfig:
+    episode_length_s: float = 20.0
+    max_tilt: float = 1.0  # rad of roll or pitch
+    fall_contact_force: float = 1.0  # N on trunk, hips or thighs
+
+
+@dataclass
+class LowLevelEnvConfig:
+    sim: SimConfig = field(default_factory=SimConfig)
+    gate: GateConfig = field(default_factory=GateConfig)
+    actuator: ActuatorConfig = field(default_factory=ActuatorConfig)
+    randomization: RandomizationConfig = field(default_factory=RandomizationConfig)
+    commands: CommandConfig = field(default_factory=CommandConfig)
+    rewards: RewardConfig = field(default_factory=RewardConfig)
+    init: InitConfig = field(default_factory=InitConfig)
+    termination: TerminationConfig = field(default_factory=TerminationConfig)
+
+    def validate(self) -> None:
+        s = self.sim
+        if s.num_envs <= 0:
+            raise ValueError(f"sim.num_envs must be positive, got {s.num_envs}")
+        if s.substeps <= 0 or s.control_dt <= 0:
+            raise ValueError(f"sim.substeps and sim.control_dt must be positive, got {s.substeps}, {s.control_dt}")
+        unknown = set(self.rewards.weights) - {name for name, _, _ in TERMS}
+        if unknown:
+            raise ValueError(f"rewards.weights: unknown terms {sorted(unknown)}")
+        g = self.gate
+        for name in ("x", "y", "z", "l_out", "bar_width", "thickness"):
+            lo, hi = getattr(g, name)
+            if lo > hi:
+                raise ValueError(f"gate.{name}: lower bound {lo} above upper bound {hi}")
+        if g.l_out[0] <= 0 or g.bar_width[0] <= 0 or g.thickness[0] <= 0:
+            raise ValueError(f"gate sizes must be positive: l_out {g.l_out}, bar_width {g.bar_width}, "
+                             f"thickness {g.thickness}")
+        if 2 * g.bar_width[1] >= g.l_out[0]:
+            raise ValueError(f"gate.bar_width {g.bar_width} leaves no opening inside l_out {g.l_out}")
+
+
+def as_dict(cfg) -> dict:
+    return dataclasses.asdict(cfg)
+
+
+def apply_overrides(cfg, overrides: list[str]):
+    """Apply `section.field=value` strings (value parsed as a Python literal) to a nested dataclass config."""
+    import ast
+
+    for item in overrides:
+        if "=" not in item:
+            raise ValueError(f"override {item!r} is not of the form section.field=value")
+        path, raw = item.split("=", 1)
+        target = cfg
+        *parents, leaf = path.split(".")
+        for p in parents:
+            if not hasattr(target, p):
+                raise ValueError(f"override {item!r}: no config section {p!r}")
+            target = getattr(target, p)
+        if not hasattr(target, leaf):
+            raise ValueError(f"override {item!r}: no field {leaf!r} in {type(target).__name__}")
+        try:
+            value = ast.literal_eval(raw)
+        except (ValueError, SyntaxError):
+            value = raw
+        setattr(target, leaf, value)
+    return cfg

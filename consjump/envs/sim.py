@@ -1,0 +1,179 @@
+"""The batched physics core: one Newton model of N worlds stepped by SolverMuJoCo at 50 Hz with 4 substeps,
+the analytic actuator applied every substep, and per-world contact bookkeeping. Tasks build on it."""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+import newton
+from consjump.config import ActuatorConfig, RandomizationConfig, SimConfig
+from consjump.kernels import actuator, contacts
+from consjump.kernels.feet import foot_kinematics
+from consjump.kernels.gate import GATE_PARAMS, NUM_BARS, place_gate_bars
+from consjump.scenes import aliengo
+from consjump.scenes.builder import build_scene
+
+
+def resolve_device(name: str) -> wp.context.Device:
+    try:
+        return wp.get_device(name)
+    except (RuntimeError, ValueError) as e:
+        known = ", ".join(str(d) for d in wp.get_devices())
+        raise ValueError(f"unknown device {name!r} (available: {known})") from e
+
+
+@wp.kernel
+def _or_overflow(overflow: wp.array(dtype=wp.int32), acc: wp.array(dtype=wp.int32)):
+    w = wp.tid()
+    acc[w] = acc[w] | overflow[w]
+
+
+class Simulation:
+    """Owns model, states, control and solver; `physics_step()` is graph-capturable (no host reads)."""
+
+    def __init__(self, sim: SimConfig, act: ActuatorConfig, rand: RandomizationConfig, with_gate: bool = False):
+        self.cfg = sim
+        self.device = resolve_device(sim.device)
+        self.num_envs = sim.num_envs
+        self.substeps = sim.substeps
+        self.physics_dt = sim.control_dt / sim.substeps
+        self.act_cfg = act
+        self.with_gate = with_gate
+        with wp.ScopedDevice(self.device):
+            self.model, self.layout = build_scene(
+                sim.num_envs, robot_file=sim.robot_file, with_gate=with_gate, contact_gap=sim.contact_gap,
+                device=self.device,
+            )
+            self._randomize_trunk_mass(rand.added_mass, sim.seed)
+            self.solver = newton.solvers.SolverMuJoCo(
+                self.model, solver="newton", integrator="implicitfast", cone="pyramidal", impratio=1.0,
+                njmax=sim.njmax, nconmax=sim.nconmax,
+            )
+            self.state_0 = self.model.state()
+            self.state_1 = self.model.state()
+            self.control = self.model.control()
+            newton.eval_fk(self.model, self.model.joint_q, self.model.joint_qd, self.state_0)
+            pipe = newton.CollisionPipeline(
+                self.model, rigid_contact_max=self.solver.get_max_contact_count(), soft_contact_max=0
+            )
+            self.contacts = pipe.contacts()
+            kinds = self.solver.ObservableKind
+            self.obs_inner = self.solver.observables(kinds={kinds.OVERFLOW})
+            self.obs_last = self.solver.observables(contacts=self.contacts, kinds={kinds.CONTACT_F, kinds.OVERFLOW})
+            self._alloc()
+
+    def _randomize_trunk_mass(self, added_mass: tuple[float, float], seed: int) -> None:
+        """Per-world payload on the trunk, drawn once (as legged_gym does at env creation)."""
+        rng = np.random.default_rng(seed + 7919)
+        mass = self.model.body_mass.numpy()
+        trunk = np.arange(self.num_envs) * self.layout.bodies_per_world
+        mass[trunk] += rng.uniform(*added_mass, size=self.num_envs).astype(np.float32)
+        self.model.body_mass.assign(mass)
+        inv = self.model.body_inv_mass.numpy()
+        inv[trunk] = 1.0 / mass[trunk]
+        self.model.body_inv_mass.assign(inv)
+        self.trunk_mass = mass[trunk].copy()
+
+    def _alloc(self) -> None:
+        n = self.num_envs
+        f32 = dict(dtype=float)
+        self.nominal_q = wp.array(aliengo.NOMINAL_Q.astype(np.float32), **f32)
+        self.torque_limit = wp.array(aliengo.TORQUE_LIMITS.astype(np.float32), **f32)
+        self.foot_body_local = wp.array(self.layout.foot_body_local, dtype=int)
+        self.shape_kind = wp.array(self.layout.shape_kind, dtype=int)
+        self.shape_foot = wp.array(self.layout.shape_foot, dtype=int)
+        self.actions = wp.zeros((n, 12), **f32)
+        self.target_prev = wp.zeros((n, 12), **f32)
+        self.target_new = wp.zeros((n, 12), **f32)
+        self.motor_strength = wp.ones((n, 12), **f32)
+        self.motor_offset = wp.zeros((n, 12), **f32)
+        self.delay_substeps = wp.zeros(n, dtype=int)
+        self.torques = wp.zeros((n, 12), **f32)
+        self.foot_force = wp.zeros((n, 4), dtype=wp.vec3)
+        self.foot_force_norm = wp.zeros((n, 4), **f32)
+        self.foot_contact = wp.zeros((n, 4), **f32)
+        self.all_feet_air = wp.zeros(n, **f32)
+        self.fall_contact = wp.zeros(n, dtype=int)
+        self.gate_contact_points = wp.zeros(n, dtype=int)
+        self.foot_pos_world = wp.zeros((n, 4), dtype=wp.vec3)
+        self.foot_pos_base = wp.zeros((n, 4), dtype=wp.vec3)
+        self.foot_height = wp.zeros((n, 4), **f32)
+        self.overflow = wp.zeros(n, dtype=wp.int32)
+        self.reset_mask = wp.zeros(n + 1, dtype=wp.bool)  # last entry: the shared world -1, never reset
+        self.gate = wp.zeros((n, GATE_PARAMS), **f32)
+        self.gate_shape_start = wp.array(self.layout.gate_shape_start, dtype=int)
+        ctrl = self.control.joint_f
+        ctrl.zero_()
+        self.target_prev.assign(np.tile(aliengo.NOMINAL_Q, (n, 1)).astype(np.float32))
+        self.target_new.assign(self.target_prev)
+
+    # -- graph-capturable pieces ---------------------------------------------------------------------------------
+    def latch_actions(self) -> None:
+        wp.launch(actuator.latch_targets, (self.num_envs, 12),
+                  [self.actions, self.nominal_q, self.act_cfg.action_scale, self.target_prev, self.target_new])
+
+    def physics_step(self) -> None:
+        """Actuator + solver for every substep, then contact bookkeeping and foot kinematics."""
+        for k in range(self.substeps):
+            wp.launch(actuator.pd_torques, (self.num_envs, 12), [
+                self.state_0.joint_q, self.state_0.joint_qd, self.target_prev, self.target_new, self.delay_substeps,
+                k, self.act_cfg.kp, self.act_cfg.kd, self.motor_strength, self.motor_offset, self.torque_limit,
+                self.torques, self.control.joint_f])
+            last = k == self.substeps - 1
+            obs = self.obs_last if last else self.obs_inner
+            self.solver.step(self.state_0, self.state_1, self.control, self.contacts, self.physics_dt,
+                             observables=obs)
+            wp.launch(_or_overflow, self.num_envs, [obs.overflow, self.overflow])
+            if last and self.substeps % 2 == 1:
+                self.state_0.assign(self.state_1)
+            else:
+                self.state_0, self.state_1 = self.state_1, self.state_0
+        self.update_contacts()
+        self.update_feet()
+
+    def update_contacts(self) -> None:
+        wp.launch(contacts.clear_contacts, self.num_envs,
+                  [self.foot_force, self.fall_contact, self.gate_contact_points])
+        wp.launch(contacts.accumulate_contacts, self.contacts.rigid_contact_max, [
+            self.contacts.rigid_contact_count, self.contacts.rigid_contact_shape0, self.contacts.rigid_contact_shape1,
+            self.obs_last.contact_f, self.shape_kind, self.shape_foot, self.model.shape_world,
+            contacts.AIR_FORCE_THRESHOLD, self.foot_force, self.fall_contact, self.gate_contact_points])
+        wp.launch(contacts.foot_contact_state, self.num_envs, [
+            self.foot_force, contacts.AIR_FORCE_THRESHOLD, self.foot_force_norm, self.foot_contact,
+            self.all_feet_air])
+
+    def update_feet(self) -> None:
+        wp.launch(foot_kinematics, (self.num_envs, 4), [
+            self.state_0.joint_q, self.state_0.body_q, self.foot_body_local, self.layout.bodies_per_world,
+            aliengo.FOOT_RADIUS, self.foot_pos_world, self.foot_pos_base, self.foot_height])
+
+    def refresh_reset_worlds(self) -> None:
+        """After joint_q/qd of the worlds in reset_mask were rewritten: body poses and MuJoCo warm starts."""
+        newton.eval_fk(self.model, self.state_0.joint_q, self.state_0.joint_qd, self.state_0,
+                       mask=self.reset_mask[: self.num_envs])
+        self.solver.reset(self.state_0, world_mask=self.reset_mask, flags=0)
+        self.update_feet()
+
+    # -- host-side checks and model edits -----------------------------------------------------------------------
+    def check_overflow(self) -> None:
+        """Fail loudly when a world dropped contacts or constraint rows since the last check."""
+        bits = self.overflow.numpy()
+        if bits.any():
+            worlds = np.nonzero(bits)[0]
+            names = [b.name for b in newton.solvers.SolverMuJoCo.OverflowBits if int(bits[worlds[0]]) & int(b)]
+            raise RuntimeError(
+                f"contact/constraint capacity overflow in {len(worlds)} world(s) (first: {worlds[:8].tolist()}, "
+                f"bits {int(bits[worlds[0]]):#x} {names}); raise sim.nconmax (now {self.cfg.nconmax}) or "
+                f"sim.njmax (now {self.cfg.njmax})")
+
+    def set_gates(self, world_mask: wp.array, gate_params: wp.array) -> None:
+        """Move and resize the gate frames of the worlds where world_mask (float, N) is non-zero to gate_params
+        (N, 6); not capturable, because the solver reloads shape properties."""
+        if not self.with_gate:
+            raise RuntimeError("this simulation was built without gates (gate.enabled = False)")
+        wp.launch(place_gate_bars, (self.num_envs, NUM_BARS), [
+            gate_params, world_mask, self.gate_shape_start, self.gate, self.model.shape_transform,
+            self.model.shape_scale],
+            device=self.device)
+        self.solver.notify_model_changed(newton.ModelFlags.SHAPE_PROPERTIES)

@@ -1,0 +1,74 @@
+"""Observation assembly for the low-level policy, its critic and the AMP discriminator.
+
+Policy (45): base angular velocity (3, base frame), projected gravity (3), q - q_nominal (12), qd (12),
+last action (12), command (v_x, v_y, w_z). Critic (48): the policy's 45 + base linear velocity (3, base frame).
+AMP state (43): see consjump.amp_state.
+"""
+
+import warp as wp
+
+from consjump.kernels.frames import (
+    base_ang_vel_world,
+    base_lin_vel_world,
+    base_pos,
+    base_quat,
+    joint_pos,
+    joint_vel,
+    projected_gravity,
+)
+
+POLICY_DIM = 45
+CRITIC_DIM = 48
+
+
+@wp.kernel
+def low_level_observations(
+    joint_q: wp.array(dtype=float),
+    joint_qd: wp.array(dtype=float),
+    nominal_q: wp.array(dtype=float),
+    last_actions: wp.array2d(dtype=float),
+    commands: wp.array2d(dtype=float),
+    policy_obs: wp.array2d(dtype=float),
+    critic_obs: wp.array2d(dtype=float),
+):
+    w = wp.tid()
+    q = base_quat(joint_q, w)
+    ang = wp.quat_rotate_inv(q, base_ang_vel_world(joint_qd, w))
+    lin = wp.quat_rotate_inv(q, base_lin_vel_world(joint_qd, w))
+    g = projected_gravity(q)
+    for i in range(3):
+        policy_obs[w, i] = ang[i]
+        policy_obs[w, 3 + i] = g[i]
+        policy_obs[w, 42 + i] = commands[w, i]
+    for j in range(12):
+        policy_obs[w, 6 + j] = joint_pos(joint_q, w, j) - nominal_q[j]
+        policy_obs[w, 18 + j] = joint_vel(joint_qd, w, j)
+        policy_obs[w, 30 + j] = last_actions[w, j]
+    for i in range(POLICY_DIM):
+        critic_obs[w, i] = policy_obs[w, i]
+    for i in range(3):
+        critic_obs[w, POLICY_DIM + i] = lin[i]
+
+
+@wp.kernel
+def amp_state(
+    joint_q: wp.array(dtype=float),
+    joint_qd: wp.array(dtype=float),
+    foot_pos_base: wp.array2d(dtype=wp.vec3),
+    out: wp.array2d(dtype=float),
+):
+    w = wp.tid()
+    q = base_quat(joint_q, w)
+    lin = wp.quat_rotate_inv(q, base_lin_vel_world(joint_qd, w))
+    ang = wp.quat_rotate_inv(q, base_ang_vel_world(joint_qd, w))
+    for j in range(12):
+        out[w, j] = joint_pos(joint_q, w, j)
+        out[w, 30 + j] = joint_vel(joint_qd, w, j)
+    for k in range(4):
+        p = foot_pos_base[w, k]
+        for i in range(3):
+            out[w, 12 + 3 * k + i] = p[i]
+    for i in range(3):
+        out[w, 24 + i] = lin[i]
+        out[w, 27 + i] = ang[i]
+    out[w, 42] = base_pos(joint_q, w)[2]

@@ -1,0 +1,86 @@
+"""Low-level reward terms (SPEC): each is a named, weighted column of a (num_envs, num_terms) buffer.
+
+r = ratio_task * (sum of task terms) + ratio_reg * (sum of regularisation terms); the style term of AMP is added
+by the trainer (training.amp), because the discriminator lives in torch.
+"""
+
+import warp as wp
+
+from consjump.kernels.frames import base_ang_vel_world, base_lin_vel_world, base_quat, joint_vel
+
+TASK = 0
+REGULARISATION = 1
+# (name, group, default weight) in buffer order.
+TERMS = (
+    ("track_lin_vel_xy", TASK, 1.0),  # exp(-4 |v_cmd_xy - v_xy|^2)
+    ("track_ang_vel_z", TASK, 0.5),  # exp(-4 (w_cmd_z - w_z)^2)
+    ("feet_air_height", TASK, 2.4),  # m_air * sum_i h_foot_i
+    ("torques", REGULARISATION, -1.0e-5),  # ||tau||^2
+    ("action_rate", REGULARISATION, -0.01),  # ||a_t - a_{t-1}||^2
+    ("joint_acc", REGULARISATION, -2.5e-7),  # ||qdd||^2
+)
+TERM_NAMES = tuple(t[0] for t in TERMS)
+NUM_TERMS = len(TERMS)
+
+
+@wp.kernel
+def low_level_rewards(
+    joint_q: wp.array(dtype=float),
+    joint_qd: wp.array(dtype=float),
+    joint_qd_prev: wp.array2d(dtype=float),
+    commands: wp.array2d(dtype=float),
+    foot_height: wp.array2d(dtype=float),
+    all_feet_air: wp.array(dtype=float),
+    torques: wp.array2d(dtype=float),
+    actions: wp.array2d(dtype=float),
+    last_actions: wp.array2d(dtype=float),
+    control_dt: float,
+    tracking_sharpness: float,
+    weights: wp.array(dtype=float),
+    groups: wp.array(dtype=int),
+    task_ratio: float,
+    reg_ratio: float,
+    terms: wp.array2d(dtype=float),
+    reward: wp.array(dtype=float),
+    episode_sums: wp.array2d(dtype=float),
+):
+    w = wp.tid()
+    q = base_quat(joint_q, w)
+    v = wp.quat_rotate_inv(q, base_lin_vel_world(joint_qd, w))
+    om = wp.quat_rotate_inv(q, base_ang_vel_world(joint_qd, w))
+    ex = commands[w, 0] - v[0]
+    ey = commands[w, 1] - v[1]
+    ez = commands[w, 2] - om[2]
+    heights = float(0.0)
+    for k in range(4):
+        heights += foot_height[w, k]
+    tau2 = float(0.0)
+    rate2 = float(0.0)
+    acc2 = float(0.0)
+    for j in range(12):
+        tau2 += torques[w, j] * torques[w, j]
+        d = actions[w, j] - last_actions[w, j]
+        rate2 += d * d
+        acc = (joint_vel(joint_qd, w, j) - joint_qd_prev[w, j]) / control_dt
+        acc2 += acc * acc
+    raw = wp.vector(
+        wp.exp(-tracking_sharpness * (ex * ex + ey * ey)),
+        wp.exp(-tracking_sharpness * ez * ez),
+        all_feet_air[w] * heights,
+        tau2,
+        rate2,
+        acc2,
+        length=6,
+        dtype=float,
+    )
+    task = float(0.0)
+    reg = float(0.0)
+    for i in range(6):
+        t = weights[i] * raw[i]
+        terms[w, i] = t
+        episode_sums[w, i] += t
+        if groups[i] == TASK:
+            task += t
+        else:
+            reg += t
+    reward[w] = task_ratio * task + reg_ratio * reg
