@@ -1,0 +1,144 @@
+"""Simulated onboard RGB-D camera on Newton's ray tracer (`newton.sensors.SensorCamera`), with our intrinsics
+and distortion, OpenCV pixel and axis conventions and planar depth, so its frames feed GateDetector exactly
+like the numpy renderer's or a real D435i's."""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+import newton
+from newton.sensors import SensorCamera
+
+from consjump.perception.camera import Camera, CameraIntrinsics
+from consjump.perception.gate_geometry import GateGeometry
+from consjump.perception.noise import SensorNoise
+
+# Newton cameras look along -Z with +Y up; OpenCV's optical frame looks along +Z with +Y down.
+_OPTICAL_TO_NEWTON = np.diag([1.0, -1.0, -1.0])
+
+
+def _albedo(rgb255) -> tuple[float, float, float]:
+    """Newton takes shape colours as sRGB albedo in [0, 1]."""
+    return tuple(float(v) / 255.0 for v in rgb255)
+
+
+def build_gate_scene(
+    gate: GateGeometry,
+    *,
+    ground: bool = True,
+    gate_rgb=(12, 12, 14),
+    ground_rgb=(150, 140, 120),
+    device=None,
+) -> newton.Model:
+    """A Newton model with a ground plane and the gate as four static boxes (top, bottom, left, right bars)."""
+    if gate.thickness <= 0.0:
+        raise ValueError(f"gate.thickness must be positive to build boxes, got {gate.thickness}")
+    builder = newton.ModelBuilder()
+    if ground:
+        builder.add_ground_plane(color=_albedo(ground_rgb))
+    cfg = newton.ModelBuilder.ShapeConfig(density=0.0)
+    q = wp.quat_from_axis_angle(wp.vec3(0.0, 0.0, 1.0), float(gate.yaw))
+    for (center, half), name in zip(gate.bars(), ("top", "bottom", "left", "right")):
+        builder.add_shape_box(
+            -1,
+            xform=wp.transform(wp.vec3(*map(float, center)), q),
+            hx=float(half[0]),
+            hy=float(half[1]),
+            hz=float(half[2]),
+            cfg=cfg,
+            color=_albedo(gate_rgb),
+            label=f"gate_{name}",
+        )
+    return builder.finalize(device=device)
+
+
+def _pack_rgba(rgb255) -> int:
+    r, g, b = (int(v) for v in rgb255)
+    return r | (g << 8) | (b << 16) | (255 << 24)
+
+
+class NewtonCamera:
+    """Renders colour (H, W, 3) uint8 and planar depth (H, W) float32 [m] (0 = nothing hit) of a Newton model.
+
+    Newton samples pixel px at continuous coordinate px + 0.5 while OpenCV puts pixel centres on integers,
+    so the principal point is handed over as (cx + 0.5, cy + 0.5). samples > 1 supersamples each pixel
+    (anti-aliased edges, which sub-pixel corner refinement needs at low resolution)."""
+
+    def __init__(
+        self, model: newton.Model, intrinsics: CameraIntrinsics, *, samples: int = 5, sky_rgb=(200, 215, 235)
+    ):
+        if not (isinstance(samples, int) and samples >= 1):
+            raise ValueError(f"samples must be a positive integer, got {samples!r}")
+        self.model = model
+        self.intrinsics = intrinsics
+        k1, k2, p1, p2, k3 = intrinsics.distortion
+        w, h = intrinsics.width, intrinsics.height
+        self._sensor = SensorCamera(
+            model,
+            default_clear_data=SensorCamera.ClearData(clear_color=_pack_rgba(sky_rgb), clear_depth=0.0),
+            default_render_config=SensorCamera.RenderConfig(
+                anti_aliasing=SensorCamera.AntiAliasing.SSAA if samples > 1 else SensorCamera.AntiAliasing.NONE
+            ),
+            load_textures=False,
+        )
+        self._sensor.create_default_light(enable_shadows=False)
+        self._sensor.set_ambient_light((0.35, 0.35, 0.35))
+        self._rays = SensorCamera.compute_camera_rays_pinhole_opencv(
+            w, h, intrinsics.fx, intrinsics.fy, intrinsics.cx + 0.5, intrinsics.cy + 0.5,
+            k1=k1, k2=k2, k3=k3, p1=p1, p2=p2, sample_count=samples, device=model.device,
+        )
+        self._color = self._sensor.allocate_image_color(1, w, h)
+        self._depth = self._sensor.allocate_image_depth_forward(1, w, h)
+        self._state = model.state()
+
+    def render(
+        self,
+        camera: Camera,
+        state: newton.State | None = None,
+        *,
+        noise: SensorNoise | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        if camera.intrinsics != self.intrinsics:
+            raise ValueError("camera.intrinsics differ from the ones this NewtonCamera was built with")
+        rotation = camera.rotation_wc @ _OPTICAL_TO_NEWTON
+        quat = _matrix_to_quat_xyzw(rotation)
+        transforms = wp.array(
+            [wp.transform(wp.vec3(*map(float, camera.position_w)), wp.quat(*quat))],
+            dtype=wp.transformf,
+            device=self.model.device,
+        )
+        self._sensor.update(
+            state if state is not None else self._state,
+            transforms,
+            self._rays,
+            color_image=self._color,
+            forward_depth_image=self._depth,
+        )
+        h, w = self.intrinsics.height, self.intrinsics.width
+        rgb = self._color.numpy()[0].view(np.uint8).reshape(h, w, 4)[..., :3].copy()
+        depth = self._depth.numpy()[0].astype(np.float32)
+        if noise is not None:
+            rgb, depth = noise.apply(rgb, depth, rng if rng is not None else np.random.default_rng())
+        return rgb, depth
+
+
+def _matrix_to_quat_xyzw(r: np.ndarray) -> tuple[float, float, float, float]:
+    """Quaternion (x, y, z, w) of a rotation matrix (Shepperd's method, stable for all rotations)."""
+    m = np.asarray(r, dtype=np.float64)
+    trace = np.trace(m)
+    if trace > 0.0:
+        s = 2.0 * np.sqrt(trace + 1.0)
+        q = ((m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s)
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
+        v = np.zeros(3)
+        v[i] = 0.25 * s
+        v[j] = (m[j, i] + m[i, j]) / s
+        v[k] = (m[k, i] + m[i, k]) / s
+        q = (*v, (m[k, j] - m[j, k]) / s)
+    q = np.asarray(q) / np.linalg.norm(q)
+    return tuple(float(v) for v in q)
