@@ -132,8 +132,8 @@ class AMPPPO(PPO):
         s = self.transition.observations[AMP_OBS_GROUP]
         if s.data_ptr() == obs[AMP_OBS_GROUP].data_ptr():
             raise ValueError(
-                f"Observation group '{AMP_OBS_GROUP}' returned by step() is the tensor of the previous step, updated in "
-                "place: return a new tensor each step (rsl_rl keeps the previous observations until the step is "
+                f"Observation group '{AMP_OBS_GROUP}' returned by step() is the tensor of the previous step, updated "
+                "in place: return a new tensor each step (rsl_rl keeps the previous observations until the step is "
                 "processed)."
             )
         s_next = self._next_amp_state(obs, dones, extras)
@@ -149,8 +149,8 @@ class AMPPPO(PPO):
         s_obs = obs[AMP_OBS_GROUP]
         if AMP_TERMINAL_KEY not in extras:
             raise KeyError(
-                f"AMPPPO needs extras['{AMP_TERMINAL_KEY}'] on every step: the ({s_obs.shape[0]}, {self.amp_state_dim}) "
-                "AMP states reached before auto-reset (rows used where dones is set)."
+                f"AMPPPO needs extras['{AMP_TERMINAL_KEY}'] on every step: the ({s_obs.shape[0]}, "
+                f"{self.amp_state_dim}) AMP states reached before auto-reset (rows used where dones is set)."
             )
         terminal = extras[AMP_TERMINAL_KEY]
         if tuple(terminal.shape) != tuple(s_obs.shape):
@@ -207,8 +207,8 @@ class AMPPPO(PPO):
         expected = (n, self.amp_state_dim)
         if tuple(s.shape) != expected or tuple(s_next.shape) != expected:
             raise ValueError(
-                f"reference_sampler({n}) returned shapes {tuple(s.shape)} and {tuple(s_next.shape)}, expected {expected} "
-                f"each (the '{AMP_OBS_GROUP}' observation size)."
+                f"reference_sampler({n}) returned shapes {tuple(s.shape)} and {tuple(s_next.shape)}, expected "
+                f"{expected} each (the '{AMP_OBS_GROUP}' observation size)."
             )
         return s.to(self.device, torch.float32), s_next.to(self.device, torch.float32)
 

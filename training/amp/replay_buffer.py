@@ -59,10 +59,11 @@ class ReplayBuffer:
         }
 
     def load_state_dict(self, state: dict) -> None:
-        """Restore contents and cursor into a buffer of the same capacity and state size (the ring order depends on it)."""
+        """Restore contents and cursor; capacity and state size must match (the ring order depends on them)."""
         if int(state["capacity"]) != self.capacity:
             raise ValueError(
-                f"Replay buffer state was saved with capacity {int(state['capacity'])}, this buffer has {self.capacity}."
+                f"Replay buffer state was saved with capacity {int(state['capacity'])}, this buffer has "
+                f"{self.capacity}."
             )
         size = int(state["size"])
         states, next_states = state["states"], state["next_states"]

@@ -1,0 +1,101 @@
+"""Checkpoint writing and checked loading for rsl_rl runs.
+
+rsl_rl 5.5.1's ``OnPolicyRunner.save`` calls ``torch.save`` straight onto the target path (a crash or Ctrl-C mid-write
+leaves a truncated ``model_<it>.pt``), and its ``load`` unpickles with ``weights_only=False`` and fails deep inside
+``load_state_dict`` when the observation layout changed. ``AtomicOnPolicyRunner`` fixes both without forking rsl_rl.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import tempfile
+
+import torch
+
+from rsl_rl.runners import OnPolicyRunner
+
+OBS_DIM_FIELDS: dict[str, tuple[str, str, int]] = {
+    "actor": ("actor_state_dict", "mlp.0.weight", 1),
+    "critic": ("critic_state_dict", "mlp.0.weight", 1),
+    "amp": ("amp_discriminator_state_dict", "normalizer._mean", -1),
+}
+"""Observation field -> (checkpoint entry, tensor key, axis): where a checkpoint records that input size."""
+
+
+def save_checkpoint_atomic(obj: dict, path: str | os.PathLike) -> None:
+    """torch.save to a temp file beside path, fsync, os.replace: readers see the old or the new file, never half."""
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=os.path.basename(path) + ".", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            torch.save(obj, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def load_checkpoint(
+    path: str | os.PathLike, expected_obs_dims: dict[str, int], map_location: str | torch.device | None = None
+) -> dict:
+    """torch.load(weights_only=True) and check observation sizes before any state dict is applied.
+
+    expected_obs_dims maps fields of ``OBS_DIM_FIELDS`` ("actor", "critic", "amp") to the sizes the current env
+    produces. Raises ValueError naming the file and the field when the checkpoint was trained on other sizes.
+    """
+    path = os.fspath(path)
+    unknown = sorted(set(expected_obs_dims) - set(OBS_DIM_FIELDS))
+    if unknown:
+        raise ValueError(f"Unknown observation fields {unknown}; known: {sorted(OBS_DIM_FIELDS)}.")
+    try:
+        ckpt = torch.load(path, weights_only=True, map_location=map_location)
+    except pickle.UnpicklingError as e:
+        raise ValueError(f"{path}: not loadable with weights_only=True ({e}).") from e
+    if not isinstance(ckpt, dict):
+        raise ValueError(f"{path}: expected a checkpoint dict, got {type(ckpt).__name__}.")
+    for field, expected in expected_obs_dims.items():
+        entry, key, axis = OBS_DIM_FIELDS[field]
+        tensor = ckpt.get(entry, {}).get(key)
+        if tensor is None:
+            raise ValueError(f"{path}: no '{field}' observation size in the checkpoint (missing {entry}['{key}']).")
+        found = tensor.shape[axis]
+        if found != expected:
+            raise ValueError(
+                f"{path}: '{field}' observation size mismatch: checkpoint has {found}, the env gives {expected} "
+                f"(from {entry}['{key}'])."
+            )
+    return ckpt
+
+
+class AtomicOnPolicyRunner(OnPolicyRunner):
+    """OnPolicyRunner with atomic saves and weights-only, size-checked loads; training is rsl_rl's own."""
+
+    def save(self, path: str, infos: dict | None = None) -> None:
+        """Same contents as OnPolicyRunner.save, written atomically."""
+        saved_dict = self.alg.save()
+        saved_dict["iter"] = self.current_learning_iteration
+        saved_dict["infos"] = infos
+        save_checkpoint_atomic(saved_dict, path)
+        self.logger.save_model(path, self.current_learning_iteration)
+
+    def load(
+        self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location: str | None = None
+    ) -> dict | None:
+        """OnPolicyRunner.load through load_checkpoint, checking the sizes of the parts load_cfg selects."""
+        loaded_dict = load_checkpoint(path, self.expected_obs_dims(load_cfg), map_location)
+        if self.alg.load(loaded_dict, load_cfg, strict):
+            self.current_learning_iteration = loaded_dict["iter"]
+        return loaded_dict["infos"]
+
+    def expected_obs_dims(self, load_cfg: dict | None = None) -> dict[str, int]:
+        """Input sizes of this runner's models, restricted to those load_cfg loads (all when None)."""
+        dims = {"actor": self.alg.get_policy().obs_dim, "critic": self.alg._raw_critic.obs_dim}
+        if hasattr(self.alg, "discriminator"):
+            dims["amp"] = self.alg.discriminator.state_dim
+        if load_cfg is None:
+            return dims
+        return {field: dim for field, dim in dims.items() if load_cfg.get(field)}
