@@ -1,0 +1,120 @@
+"""`consjump motions list|validate|synth|retarget|import|preview` (also `python -m consjump.motions ...`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from consjump.motions import synth
+from consjump.motions.clip import MotionFormatError
+from consjump.motions.importers import MOTION_IMITATION_LEG_ORDER, import_file
+from consjump.motions.library import load_clips
+from consjump.motions.preview import preview_png
+from consjump.motions.retarget import FRAME_DURATION, retarget_file
+from consjump.motions.validate import format_table, validate_clip, violations
+
+
+def _list(args) -> int:
+    for c in load_clips(args.path, args.seed):
+        print(f"{c.name:<18}{','.join(c.tags):<14}weight {c.weight:<5g}{c.num_frames:>5} frames "
+              f"{c.duration:6.2f} s  {c.source}")
+    return 0
+
+
+def _validate(args) -> int:
+    reports = [validate_clip(c) for c in load_clips(args.path, args.seed)]
+    print(format_table(reports))
+    return 1 if any(violations(r) for r in reports) else 0
+
+
+def _synth(args) -> int:
+    clips = synth.synthesize(synth.default_plans(args.seed))
+    for c in clips:
+        print(c.save(Path(args.out) / f"{c.name}.npz"))
+    return 0
+
+
+def _retarget(args) -> int:
+    clip = retarget_file(args.keypoints, name=args.name or Path(args.keypoints).stem.replace("_joint_pos", ""),
+                         frame_duration=args.frame_duration, start=args.start, end=args.end, scale=args.scale,
+                         weight=args.weight, tags=args.tags.split(",") if args.tags else None)
+    out = Path(args.out)
+    print(clip.save(out / f"{clip.name}.npz" if out.suffix != ".npz" else out))
+    print(format_table([validate_clip(clip)]))
+    return 0
+
+
+def _import(args) -> int:
+    for f in args.files:
+        clip = import_file(f, args.format, tuple(args.leg_order.split(",")), strict=args.strict)
+        print(clip.save(Path(args.out) / f"{clip.name}.npz"))
+    return 0
+
+
+def _preview(args) -> int:
+    clips = load_clips(args.path, args.seed)
+    if args.clip:
+        clips = [c for c in clips if c.name == args.clip]
+        if not clips:
+            raise SystemExit(f"no clip named {args.clip!r} in {args.path or 'the built-in library'}")
+    out = Path(args.out)
+    for c in clips:
+        print(preview_png(c, out if len(clips) == 1 and out.suffix == ".png" else out / f"{c.name}.png"))
+    return 0
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register `motions` on an argparse subparsers object; the handler is set as `func`."""
+    p = subparsers.add_parser("motions", help="reference motion library: list, validate, synth, retarget, import")
+    sub = p.add_subparsers(dest="motions_cmd", required=True)
+    lib_help = "clip file or folder (default: the built-in synthesised library)"
+    for name, fn, hlp in (("list", _list, "list clips"),
+                          ("validate", _validate, "per-clip kinematic checks; exit 1 on a violation")):
+        s = sub.add_parser(name, help=hlp)
+        s.add_argument("path", nargs="?", help=lib_help)
+        s.add_argument("--seed", type=int, default=0, help="seed of the built-in library")
+        s.set_defaults(func=fn)
+    s = sub.add_parser("synth", help="write the built-in library as .npz files")
+    s.add_argument("--out", required=True)
+    s.add_argument("--seed", type=int, default=0)
+    s.set_defaults(func=_synth)
+    s = sub.add_parser("retarget", help="retarget dog keypoints (27 x xyz, y up) to Aliengo by IK")
+    s.add_argument("keypoints")
+    s.add_argument("--out", required=True, help="folder or .npz file")
+    s.add_argument("--name")
+    s.add_argument("--start", type=int, default=0, help="first frame")
+    s.add_argument("--end", type=int, default=None, help="frame after the last")
+    s.add_argument("--scale", type=float, default=None, help="dog-to-robot scale (default: from heights)")
+    s.add_argument("--frame-duration", type=float, default=FRAME_DURATION)
+    s.add_argument("--weight", type=float, default=1.0)
+    s.add_argument("--tags", help="comma separated (default: from the name)")
+    s.set_defaults(func=_retarget)
+    s = sub.add_parser("import", help="convert AMP_for_hardware (61) / motion_imitation (19) text files to .npz")
+    s.add_argument("files", nargs="+")
+    s.add_argument("--out", required=True)
+    s.add_argument("--format", choices=("auto", "amp61", "mi19"), default="auto")
+    s.add_argument("--leg-order", default=",".join(MOTION_IMITATION_LEG_ORDER), help="leg order of 19-column files")
+    s.add_argument("--strict", action="store_true", help="reject quaternion sign flips instead of repairing them")
+    s.set_defaults(func=_import)
+    s = sub.add_parser("preview", help="PNG of foot trajectories and joint angles")
+    s.add_argument("path", nargs="?", help=lib_help)
+    s.add_argument("--clip", help="clip name (default: every clip)")
+    s.add_argument("--out", required=True, help=".png for one clip, else a folder")
+    s.add_argument("--seed", type=int, default=0)
+    s.set_defaults(func=_preview)
+    return p
+
+
+def run(args) -> int:
+    try:
+        return args.func(args)
+    except (MotionFormatError, FileNotFoundError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m consjump.motions")
+    add_parser(parser.add_subparsers(dest="cmd", required=True))
+    return run(parser.parse_args(["motions", *(sys.argv[1:] if argv is None else argv)]))
