@@ -50,7 +50,9 @@ class Discriminator(nn.Module):
         super().__init__()
         self.state_dim = state_dim
         self.reward_scale = reward_scale
-        self.normalizer = EmpiricalNormalization(shape=[state_dim], until=int(1.0e8))
+        # No sample cap: at 5480 envs a 1e8 cap (rsl_rl's RND choice) would freeze the statistics after ~40
+        # iterations, while the policy's motion still changes; the count-weighted mean settles on its own.
+        self.normalizer = EmpiricalNormalization(shape=[state_dim])
         self.mlp = MLP(2 * state_dim, 1, hidden_dims, activation)
 
     @property
