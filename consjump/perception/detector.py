@@ -195,6 +195,8 @@ class GateDetector:
         l_out_sides, l_in_sides = _side_lengths(world[:4]), _side_lengths(world[4:])
         sides = np.concatenate([l_out_sides, l_in_sides])
         checks["square"] = float(min(l_out_sides.min() / l_out_sides.max(), l_in_sides.min() / l_in_sides.max()))
+        bars = _bar_widths(world[:4], world[4:])
+        checks["equal_bars"] = float(bars.min() / bars.max())
         if not sides.min() > 0.0:
             return "degenerate corners"
         n_cam = coeffs / np.linalg.norm(coeffs)
@@ -258,6 +260,14 @@ def _four_vertex_hull(points: np.ndarray) -> np.ndarray | None:
 
 def _side_lengths(poly: np.ndarray) -> np.ndarray:
     return np.linalg.norm(poly - np.roll(poly, -1, axis=0), axis=1)
+
+
+def _bar_widths(outer: np.ndarray, inner: np.ndarray) -> np.ndarray:
+    """Width of each bar: outer side midpoint to the nearest inner side midpoint. An occluder that eats into
+    one bar makes the bars unequal while the frame can still look like two nested squares."""
+    mid_out = 0.5 * (outer + np.roll(outer, -1, axis=0))
+    mid_in = 0.5 * (inner + np.roll(inner, -1, axis=0))
+    return np.min(np.linalg.norm(mid_out[:, None] - mid_in[None], axis=2), axis=1)
 
 
 def _point_segment_distance(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
