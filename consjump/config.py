@@ -16,8 +16,8 @@ class SimConfig:
     seed: int = 0
     control_dt: float = 0.02  # 50 Hz policy
     substeps: int = 4  # 4 x 5 ms physics
-    njmax: int = 100  # MuJoCo constraint rows per world
-    nconmax: int = 40  # MuJoCo contact points per world
+    njmax: int = 160  # MuJoCo constraint rows per world (pyramidal cone: 4 rows per contact + joint limits)
+    nconmax: int = 48  # MuJoCo contact points per world (random-action rollouts peaked at 21)
     contact_gap: float = 0.01  # m: contacts are generated within this distance
     robot_file: str | None = None  # None: the built-in Aliengo (scenes/assets/aliengo.xml)
     use_graph: bool = True  # capture the step in a Warp graph (CUDA graph on GPU)

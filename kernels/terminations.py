@@ -47,3 +47,20 @@ def low_level_terminations(
     terminated[w] = wp.where(term, 1.0, 0.0)
     truncated[w] = wp.where(trunc, 1.0, 0.0)
     done[w] = wp.where(term or trunc, 1.0, 0.0)
+
+
+@wp.kernel
+def zero_non_finite_rewards(
+    non_finite: wp.array(dtype=int),
+    reward: wp.array(dtype=float),
+    terms: wp.array2d(dtype=float),
+    episode_sums: wp.array2d(dtype=float),
+):
+    """A blown-up world's transition carries no reward, so NaN never reaches the learner or the logs."""
+    w = wp.tid()
+    if non_finite[w] == 0:
+        return
+    reward[w] = 0.0
+    for i in range(terms.shape[1]):
+        terms[w, i] = 0.0
+        episode_sums[w, i] = 0.0

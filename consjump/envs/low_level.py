@@ -131,6 +131,8 @@ class LowLevelEnv:
             s.state_0.joint_q, s.state_0.joint_qd, s.fall_contact, tc.max_tilt, self.max_episode_length,
             self.episode_length, self.terminated, self.truncated, self.done, self.non_finite,
             self.non_finite_count])
+        wp.launch(terminations.zero_non_finite_rewards, n, [self.non_finite, self.reward, self.terms,
+                                                            self.episode_sums])
         wp.launch(observations.amp_state, n, [s.state_0.joint_q, s.state_0.joint_qd, s.foot_pos_base,
                                               self.amp_terminal])
         wp.launch(resets.end_of_step_bookkeeping, (n, 12), [

@@ -1,8 +1,9 @@
 <!-- Unitree Aliengo for ConsJump, written from the figures of Unitree's aliengo.urdf (masses, inertias, joint
      offsets, limits). Joint order: FL, FR, RL, RR x (hip, thigh, calf). Torque limits are those of the motors
      (hip/thigh 35.278 Nm, calf 44.4 Nm); they are enforced by ConsJump's actuator kernel, not by MuJoCo, because
-     the policy writes joint torques directly. Collision: box trunk, cylinder hips, box thighs, box calves
-     shortened to 0.20 m so that near the ground only the sphere feet (r 0.0265 m) touch. -->
+     the policy writes joint torques directly. Collision: box trunk, cylinder hips, capsule thighs and calves
+     (capsules give at most two contacts with a plane, boxes four), the calf capsule ending 6 cm above the foot
+     centre so that near the ground only the sphere feet (r 0.0265 m) touch. -->
 <mujoco model="aliengo">
   <compiler angle="radian" autolimits="true"/>
   <default>
@@ -13,11 +14,11 @@
     </default>
     <default class="thigh">
       <joint axis="0 1 0" range="-1.0471975512 4.18879020479"/>
-      <geom type="box" size="0.0215 0.0187 0.125" pos="0 0 -0.125"/>
+      <geom type="capsule" size="0.02" fromto="0 0 -0.03 0 0 -0.22"/>
     </default>
     <default class="calf">
       <joint axis="0 1 0" range="-2.77507351067 -0.645771823238"/>
-      <geom type="box" size="0.008 0.0104 0.1" pos="0 0 -0.1"/>
+      <geom type="capsule" size="0.012" fromto="0 0 -0.01 0 0 -0.19"/>
     </default>
     <default class="foot">
       <geom type="sphere" size="0.0265"/>

@@ -1,0 +1,5 @@
+import sys
+
+from consjump.cli import main
+
+sys.exit(main())

@@ -1,0 +1,90 @@
+"""The `consjump` command line: one entry point, one subcommand per job."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def _cmd_info(args) -> int:
+    import mujoco
+    import mujoco_warp
+    import rsl_rl  # noqa: F401
+    import torch
+    import warp as wp
+
+    import newton
+    from consjump import __version__
+    from consjump.scenes import aliengo
+    from consjump.scenes.builder import build_scene
+
+    from importlib.metadata import version
+
+    print(f"consjump {__version__}")
+    for pkg in ("warp-lang", "newton", "mujoco", "mujoco-warp", "rsl-rl-lib", "torch", "viser", "usd-core"):
+        print(f"  {pkg:12s} {version(pkg)}")
+    print("devices:", ", ".join(f"{d} ({d.name})" for d in wp.get_devices()))
+    model, layout = build_scene(1, with_gate=True, contact_gap=0.01, device="cpu")
+    robot_mass = model.body_mass.numpy()[: layout.bodies_per_world].sum()
+    print(f"model: {aliengo.MODEL_FILE.name}: {layout.bodies_per_world} bodies, {len(aliengo.JOINT_NAMES)} joints "
+          f"({', '.join(aliengo.JOINT_NAMES)}), mass {robot_mass:.3f} kg, "
+          f"{model.shape_count} shapes per world incl. 4 gate bars and the ground")
+    del mujoco, mujoco_warp, newton, torch
+    return 0
+
+
+def _cmd_bench(args) -> int:
+    from consjump.bench import run_bench
+    from consjump.config import LowLevelEnvConfig, apply_overrides
+
+    cfg = LowLevelEnvConfig()
+    cfg.sim.device, cfg.sim.num_envs, cfg.sim.seed = args.device, args.num_envs, args.seed
+    cfg.gate.enabled = args.gate
+    apply_overrides(cfg, args.set)
+    cfg.validate()
+    result = run_bench(cfg, args.steps)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(f"{result['device']} ({result['device_name']}), {result['num_envs']} worlds, {args.steps} steps")
+        print(f"  compile + build + capture : {result['compile_and_build_s']:.1f} s (first step "
+              f"{result['first_step_s'] * 1e3:.1f} ms)")
+        print(f"  bare solver stepping      : {result['bare_solver_env_steps_per_s']:,.0f} env-steps/s")
+        print(f"  full env step             : {result['full_env_steps_per_s']:,.0f} env-steps/s "
+              f"({100 * result['full_over_bare']:.0f}% of bare)")
+        if result["gpu_mem_mib_per_1000_worlds"] is not None:
+            print(f"  GPU memory                : {result['gpu_mem_mib_per_1000_worlds']:.1f} MiB per 1000 worlds")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="consjump", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("info", help="versions, devices and a model summary")
+    p.set_defaults(func=_cmd_info)
+
+    p = sub.add_parser("bench", help="simulation throughput: compile time, bare solver, full env step")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--num-envs", type=int, default=64)
+    p.add_argument("--steps", type=int, default=100)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--gate", action="store_true", help="include the gate frame in every world")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE", help="config override")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_cmd_bench)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, FileNotFoundError) as e:
+        print(f"consjump {args.command}: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,68 @@
+"""Bad input fails early with a message that names the culprit."""
+
+import pytest
+
+from consjump.cli import main
+from consjump.config import LowLevelEnvConfig, apply_overrides
+from consjump.envs.sim import resolve_device
+from consjump.scenes.builder import build_scene
+
+
+def test_unknown_device():
+    with pytest.raises(ValueError, match="unknown device 'cuda:7'"):
+        resolve_device("cuda:7")
+
+
+@pytest.mark.parametrize("n", [0, -3])
+def test_num_envs_must_be_positive(n):
+    cfg = LowLevelEnvConfig()
+    cfg.sim.num_envs = n
+    with pytest.raises(ValueError, match="num_envs must be positive"):
+        cfg.validate()
+    with pytest.raises(ValueError, match="num_envs must be positive"):
+        build_scene(n, with_gate=False, contact_gap=0.01, device="cpu")
+
+
+def test_missing_model_file(tmp_path):
+    missing = tmp_path / "nope.xml"
+    with pytest.raises(FileNotFoundError, match="nope.xml"):
+        build_scene(1, robot_file=missing, with_gate=False, contact_gap=0.01, device="cpu")
+
+
+def test_model_file_with_wrong_joints(tmp_path):
+    bad = tmp_path / "one_leg.xml"
+    bad.write_text('<mujoco><worldbody><body name="trunk"><freejoint/><geom type="box" size=".1 .1 .1"/>'
+                   '<body name="x"><joint name="FL_hip_joint" axis="1 0 0"/><geom type="sphere" size=".02"/>'
+                   "</body></body></worldbody></mujoco>")
+    with pytest.raises(ValueError, match="one_leg.xml: joints"):
+        build_scene(1, robot_file=bad, with_gate=False, contact_gap=0.01, device="cpu")
+
+
+@pytest.mark.parametrize("field,value,message", [
+    ("l_out", (1.0, 0.7), "gate.l_out: lower bound"),
+    ("thickness", (-0.1, 0.1), "gate sizes must be positive"),
+    ("bar_width", (0.05, 0.5), "leaves no opening"),
+])
+def test_out_of_range_gate_sizes(field, value, message):
+    cfg = LowLevelEnvConfig()
+    setattr(cfg.gate, field, value)
+    with pytest.raises(ValueError, match=message):
+        cfg.validate()
+
+
+def test_unknown_reward_term_and_bad_override():
+    cfg = LowLevelEnvConfig()
+    cfg.rewards.weights["flying"] = 1.0
+    with pytest.raises(ValueError, match="unknown terms \\['flying'\\]"):
+        cfg.validate()
+    with pytest.raises(ValueError, match="no field 'nope'"):
+        apply_overrides(LowLevelEnvConfig(), ["sim.nope=1"])
+    with pytest.raises(ValueError, match="not of the form"):
+        apply_overrides(LowLevelEnvConfig(), ["sim.num_envs"])
+
+
+def test_cli_reports_bad_input_with_exit_code_2(capsys):
+    assert main(["bench", "--num-envs", "0"]) == 2
+    assert "num_envs must be positive" in capsys.readouterr().err
+    assert main(["bench", "--device", "tpu"]) == 2
+    assert "unknown device 'tpu'" in capsys.readouterr().err

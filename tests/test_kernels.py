@@ -1,0 +1,279 @@
+"""Every Warp kernel of the env against an independent numpy reference on random batched states (CPU)."""
+
+import numpy as np
+import pytest
+import warp as wp
+
+from consjump.kernels import actuator, contacts as ck, gate, observations, rewards, terminations
+from consjump.scenes import aliengo
+from tests.reference import quat_to_matrix, random_states, roll_pitch, rotate_inv
+
+N = 64
+DEV = "cpu"
+
+
+def arr(x, dtype=float):
+    return wp.array(np.ascontiguousarray(x), dtype=dtype, device=DEV)
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(0)
+
+
+def test_pd_torques_with_latency_match_numpy(rng):
+    q, qd = random_states(rng, N)
+    prev = rng.uniform(-1, 1, (N, 12)).astype(np.float32)
+    new = rng.uniform(-1, 1, (N, 12)).astype(np.float32)
+    delay = rng.integers(0, 5, N).astype(np.int32)
+    strength = rng.uniform(0.9, 1.1, (N, 12)).astype(np.float32)
+    offset = rng.uniform(-0.02, 0.02, (N, 12)).astype(np.float32)
+    kp, kd = 40.0, 1.0
+    for substep in range(4):
+        torques = wp.zeros((N, 12), dtype=float, device=DEV)
+        joint_f = wp.zeros(N * 18, dtype=float, device=DEV)
+        wp.launch(actuator.pd_torques, (N, 12), [
+            arr(q.ravel()), arr(qd.ravel()), arr(prev), arr(new), arr(delay, int), substep, kp, kd, arr(strength),
+            arr(offset), arr(aliengo.TORQUE_LIMITS.astype(np.float32)), torques, joint_f], device=DEV)
+        target = np.where((substep < delay)[:, None], prev, new)
+        ref = strength * (kp * (target + offset - q[:, 7:]) - kd * qd[:, 6:])
+        ref = np.clip(ref, -aliengo.TORQUE_LIMITS, aliengo.TORQUE_LIMITS)
+        np.testing.assert_allclose(torques.numpy(), ref, rtol=1e-5, atol=1e-4)
+        jf = joint_f.numpy().reshape(N, 18)
+        np.testing.assert_allclose(jf[:, 6:], ref, rtol=1e-5, atol=1e-4)
+        assert np.all(jf[:, :6] == 0.0)
+    assert (np.abs(ref) == aliengo.TORQUE_LIMITS).any(), "the torque clip was never exercised"
+
+
+def test_latch_targets_shifts_and_scales(rng):
+    a = rng.normal(size=(N, 12)).astype(np.float32)
+    prev, new = wp.zeros((N, 12), dtype=float, device=DEV), arr(rng.normal(size=(N, 12)).astype(np.float32))
+    old_new = new.numpy().copy()
+    wp.launch(actuator.latch_targets, (N, 12), [arr(a), arr(aliengo.NOMINAL_Q.astype(np.float32)), 0.25, prev, new],
+              device=DEV)
+    np.testing.assert_array_equal(prev.numpy(), old_new)
+    np.testing.assert_allclose(new.numpy(), aliengo.NOMINAL_Q + 0.25 * a, rtol=1e-6, atol=1e-6)
+
+
+def test_air_mask_threshold_just_below_and_above_one_newton():
+    forces = np.zeros((4, 4, 3), np.float32)
+    forces[0, :, 2] = 0.999  # all feet just below 1 N: airborne
+    forces[1, :, 2] = 0.999
+    forces[1, 2, 2] = 1.001  # one foot just above: not airborne
+    forces[2, :, 0] = 0.7
+    forces[2, :, 1] = 0.7  # |F| = 0.99 N from two components
+    forces[3, :, 2] = 50.0
+    norm = wp.zeros((4, 4), dtype=float, device=DEV)
+    contact = wp.zeros((4, 4), dtype=float, device=DEV)
+    air = wp.zeros(4, dtype=float, device=DEV)
+    wp.launch(ck.foot_contact_state, 4, [arr(forces, wp.vec3), ck.AIR_FORCE_THRESHOLD, norm, contact, air],
+              device=DEV)
+    np.testing.assert_array_equal(air.numpy(), [1.0, 0.0, 1.0, 0.0])
+    np.testing.assert_array_equal(contact.numpy()[1], [0, 0, 1, 0])
+    np.testing.assert_allclose(norm.numpy(), np.linalg.norm(forces, axis=-1), rtol=1e-6)
+
+
+def test_accumulate_contacts_sorts_forces_by_world_and_role():
+    # shapes: 0 ground; world 0: 1 trunk, 2 thigh, 3 calf, 4 foot FL, 5 foot RR, 6 gate; world 1: 7 foot FL, 8 gate
+    kind = np.array([ck.SHAPE_GROUND, ck.SHAPE_TRUNK, ck.SHAPE_THIGH, ck.SHAPE_CALF, ck.SHAPE_FOOT, ck.SHAPE_FOOT,
+                     ck.SHAPE_GATE, ck.SHAPE_FOOT, ck.SHAPE_GATE], np.int32)
+    foot = np.array([-1, -1, -1, -1, 0, 3, -1, 0, -1], np.int32)
+    world = np.array([-1, 0, 0, 0, 0, 0, 0, 1, 1], np.int32)
+    pairs = [(0, 4, [0, 0, 30]), (4, 0, [1, 0, 20]), (5, 0, [0, 0, 5]), (0, 3, [0, 0, 80]),  # calf: no fall
+             (7, 0, [0, 0, 10]), (8, 7, [0, 0, 3]), (1, 6, [0, 0, 0]), (0, 2, [0, 0, 0.5]),  # thigh below threshold
+             (4, 5, [0, 0, 99])]  # robot-robot: ignored
+    f = np.zeros((len(pairs) + 3, 6), np.float32)
+    s0 = np.full(len(pairs) + 3, -1, np.int32)
+    s1 = s0.copy()
+    for i, (a, b, force) in enumerate(pairs):
+        s0[i], s1[i], f[i, :3] = a, b, force
+    foot_force = wp.zeros((2, 4), dtype=wp.vec3, device=DEV)
+    fall = wp.zeros(2, dtype=int, device=DEV)
+    gate_pts = wp.zeros(2, dtype=int, device=DEV)
+    wp.launch(ck.accumulate_contacts, len(s0), [
+        arr([len(pairs)], int), arr(s0, int), arr(s1, int), arr(f, wp.spatial_vector), arr(kind, int), arr(foot, int),
+        arr(world, int), 1.0, foot_force, fall, gate_pts], device=DEV)
+    ff = foot_force.numpy()
+    np.testing.assert_allclose(ff[0, 0], [1, 0, 50])
+    np.testing.assert_allclose(ff[0, 3], [0, 0, 5])
+    np.testing.assert_allclose(ff[1, 0], [0, 0, 10])
+    np.testing.assert_array_equal(fall.numpy(), [0, 0])
+    np.testing.assert_array_equal(gate_pts.numpy(), [0, 1])
+    # a trunk on the ground with 2 N is a fall
+    s0[0], s1[0], f[0, :3] = 0, 1, [0, 0, 2.0]
+    wp.launch(ck.clear_contacts, 2, [foot_force, fall, gate_pts], device=DEV)
+    wp.launch(ck.accumulate_contacts, len(s0), [
+        arr([1], int), arr(s0, int), arr(s1, int), arr(f, wp.spatial_vector), arr(kind, int), arr(foot, int),
+        arr(world, int), 1.0, foot_force, fall, gate_pts], device=DEV)
+    np.testing.assert_array_equal(fall.numpy(), [1, 0])
+
+
+def _obs_reference(q, qd, last_actions, commands):
+    quat = q[:, 3:7]
+    ang = rotate_inv(quat, qd[:, 3:6])
+    g = rotate_inv(quat, np.tile([0.0, 0.0, -1.0], (len(q), 1)))
+    policy = np.concatenate([ang, g, q[:, 7:] - aliengo.NOMINAL_Q, qd[:, 6:], last_actions, commands], 1)
+    critic = np.concatenate([policy, rotate_inv(quat, qd[:, :3])], 1)
+    return policy, critic
+
+
+def test_low_level_observations_match_numpy(rng):
+    q, qd = random_states(rng, N)
+    last = rng.normal(size=(N, 12)).astype(np.float32)
+    cmd = rng.normal(size=(N, 3)).astype(np.float32)
+    pol = wp.zeros((N, observations.POLICY_DIM), dtype=float, device=DEV)
+    cri = wp.zeros((N, observations.CRITIC_DIM), dtype=float, device=DEV)
+    wp.launch(observations.low_level_observations, N, [
+        arr(q.ravel()), arr(qd.ravel()), arr(aliengo.NOMINAL_Q.astype(np.float32)), arr(last), arr(cmd), pol, cri],
+        device=DEV)
+    ref_p, ref_c = _obs_reference(q.astype(np.float64), qd.astype(np.float64), last, cmd)
+    np.testing.assert_allclose(pol.numpy(), ref_p, rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(cri.numpy(), ref_c, rtol=1e-4, atol=1e-5)
+
+
+def test_amp_state_matches_numpy(rng):
+    from consjump import amp_state as L
+
+    q, qd = random_states(rng, N)
+    feet = rng.normal(size=(N, 4, 3)).astype(np.float32)
+    out = wp.zeros((N, L.DIM), dtype=float, device=DEV)
+    wp.launch(observations.amp_state, N, [arr(q.ravel()), arr(qd.ravel()), arr(feet, wp.vec3), out], device=DEV)
+    o = out.numpy()
+    np.testing.assert_allclose(o[:, L.JOINT_POS], q[:, 7:], rtol=1e-6)
+    np.testing.assert_allclose(o[:, L.FOOT_POS_BASE], feet.reshape(N, 12), rtol=1e-6)
+    np.testing.assert_allclose(o[:, L.BASE_LIN_VEL], rotate_inv(q[:, 3:7], qd[:, :3]), rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(o[:, L.BASE_ANG_VEL], rotate_inv(q[:, 3:7], qd[:, 3:6]), rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(o[:, L.JOINT_VEL], qd[:, 6:], rtol=1e-6)
+    np.testing.assert_allclose(o[:, L.BASE_HEIGHT], q[:, 2:3], rtol=1e-6)
+
+
+def test_low_level_rewards_term_by_term(rng):
+    q, qd = random_states(rng, N)
+    qd_prev = rng.normal(size=(N, 12)).astype(np.float32)
+    cmd = rng.uniform(-1, 2, (N, 3)).astype(np.float32)
+    h = rng.uniform(0, 0.3, (N, 4)).astype(np.float32)
+    air = (rng.random(N) < 0.5).astype(np.float32)
+    tau = rng.normal(scale=20, size=(N, 12)).astype(np.float32)
+    a, a_prev = rng.normal(size=(2, N, 12)).astype(np.float32)
+    weights = np.array([w for _, _, w in rewards.TERMS], np.float32) * rng.uniform(0.5, 2.0, rewards.NUM_TERMS)
+    groups = np.array([g for _, g, _ in rewards.TERMS], np.int32)
+    dt, sharp, r_task, r_reg = 0.02, 4.0, 0.8, 0.5
+    terms = wp.zeros((N, rewards.NUM_TERMS), dtype=float, device=DEV)
+    rew = wp.zeros(N, dtype=float, device=DEV)
+    sums = wp.array(np.ones((N, rewards.NUM_TERMS), np.float32), dtype=float, device=DEV)
+    wp.launch(rewards.low_level_rewards, N, [
+        arr(q.ravel()), arr(qd.ravel()), arr(qd_prev), arr(cmd), arr(h), arr(air), arr(tau), arr(a), arr(a_prev), dt,
+        sharp, arr(weights), arr(groups, int), r_task, r_reg, terms, rew, sums], device=DEV)
+    v = rotate_inv(q[:, 3:7], qd[:, :3])
+    om = rotate_inv(q[:, 3:7], qd[:, 3:6])
+    raw = np.stack([
+        np.exp(-4 * ((cmd[:, 0] - v[:, 0]) ** 2 + (cmd[:, 1] - v[:, 1]) ** 2)),
+        np.exp(-4 * (cmd[:, 2] - om[:, 2]) ** 2),
+        air * h.sum(1),
+        (tau ** 2).sum(1),
+        ((a - a_prev) ** 2).sum(1),
+        (((qd[:, 6:] - qd_prev) / dt) ** 2).sum(1),
+    ], 1)
+    ref_terms = raw * weights
+    np.testing.assert_allclose(terms.numpy(), ref_terms, rtol=2e-4, atol=1e-6)
+    ref_r = r_task * ref_terms[:, :3].sum(1) + r_reg * ref_terms[:, 3:].sum(1)
+    np.testing.assert_allclose(rew.numpy(), ref_r, rtol=2e-4, atol=1e-5)
+    np.testing.assert_allclose(sums.numpy(), 1.0 + ref_terms, rtol=2e-4, atol=1e-5)
+    assert rewards.TERM_NAMES == ("track_lin_vel_xy", "track_ang_vel_z", "feet_air_height", "torques",
+                                  "action_rate", "joint_acc")
+
+
+def test_terminations_tilt_nan_and_timeout(rng):
+    q, qd = random_states(rng, N, max_tilt=2.0)
+    q[3, 8] = np.nan
+    qd[4, 10] = np.inf
+    qd[5, 0] = 5e3
+    fall = np.zeros(N, np.int32)
+    fall[6] = 1
+    ep_len = np.zeros(N, np.int32)
+    ep_len[7:10] = 99
+    outs = [wp.zeros(N, dtype=float, device=DEV) for _ in range(3)]
+    bad = wp.zeros(N, dtype=int, device=DEV)
+    count = wp.zeros(1, dtype=int, device=DEV)
+    ep = arr(ep_len, int)
+    max_tilt = 1.0
+    wp.launch(terminations.low_level_terminations, N, [
+        arr(q.ravel()), arr(qd.ravel()), arr(fall, int), max_tilt, 100, ep, *outs, bad, count], device=DEV)
+    term, trunc, done = (o.numpy() for o in outs)
+    finite = np.isfinite(q).all(1) & np.isfinite(qd).all(1) & (np.abs(qd) < 1e3).all(1)
+    roll, pitch = roll_pitch(np.where(finite[:, None], q[:, 3:7], [0, 0, 0, 1]))
+    ref_term = ~finite | (fall == 1) | (np.abs(roll) > max_tilt) | (np.abs(pitch) > max_tilt)
+    np.testing.assert_array_equal(term.astype(bool), ref_term)
+    np.testing.assert_array_equal(trunc.astype(bool), ~ref_term & (ep_len + 1 >= 100))
+    np.testing.assert_array_equal(done.astype(bool), ref_term | (~ref_term & (ep_len + 1 >= 100)))
+    np.testing.assert_array_equal(bad.numpy().astype(bool), ~finite)
+    assert count.numpy()[0] == 3
+    np.testing.assert_array_equal(ep.numpy(), ep_len + 1)
+    assert 0 < ref_term.sum() < N, "random tilts should end some episodes and not others"
+
+
+def _gate_geometry_reference(q, qd, g):
+    rel = g[:, :3] - q[:, :3]
+    d = rel / np.linalg.norm(rel, axis=1, keepdims=True)
+    v = qd[:, :2].astype(np.float64).copy()
+    heading = quat_to_matrix(q[:, 3:7])[:, :2, 0]
+    slow = np.linalg.norm(v, axis=1) < gate.HEADING_SPEED_EPS
+    v[slow] = heading[slow]
+    c = (d[:, :2] * v).sum(1) / (np.linalg.norm(d[:, :2], axis=1) * np.linalg.norm(v, axis=1))
+    return np.concatenate([d, np.arccos(np.clip(c, -1, 1))[:, None], g[:, 3:5]], 1)
+
+
+def test_gate_geometry_matches_numpy_including_rest(rng):
+    q, qd = random_states(rng, N)
+    qd[:8, :3] = 0.0  # at rest: heading stands in for velocity
+    qd[8, :2] = [1e-5, 0.0]
+    g = np.zeros((N, gate.GATE_PARAMS), np.float32)
+    g[:, :3] = rng.uniform([1, -2, 0.5], [6, 2, 0.6], (N, 3))
+    g[:, 3] = rng.uniform(0.7, 1.0, N)
+    g[:, 4] = g[:, 3] - 0.2
+    g[:, 5] = 0.05
+    out = wp.zeros((N, 6), dtype=float, device=DEV)
+    wp.launch(gate.gate_geometry, N, [arr(q.ravel()), arr(qd.ravel()), arr(g), out], device=DEV)
+    o = out.numpy()
+    assert np.isfinite(o).all()
+    np.testing.assert_allclose(o, _gate_geometry_reference(q, qd, g), rtol=1e-4, atol=2e-4)
+    # straight ahead, moving straight: zero; moving backwards: pi; gate exactly above the base: no NaN
+    q1 = np.zeros((3, 19), np.float32)
+    q1[:, 6] = 1.0
+    qd1 = np.zeros((3, 18), np.float32)
+    qd1[0, 0], qd1[1, 0] = 1.0, -1.0
+    g1 = np.array([[3, 0, 0.5, 1, 0.8, 0.05], [3, 0, 0.5, 1, 0.8, 0.05], [0, 0, 0.5, 1, 0.8, 0.05]], np.float32)
+    out1 = wp.zeros((3, 6), dtype=float, device=DEV)
+    wp.launch(gate.gate_geometry, 3, [arr(q1.ravel()), arr(qd1.ravel()), arr(g1), out1], device=DEV)
+    np.testing.assert_allclose(out1.numpy()[:, 3], [0.0, np.pi, 0.0], atol=1e-3)
+    np.testing.assert_allclose(out1.numpy()[2, :3], [0, 0, 1], atol=1e-6)
+
+
+def test_gate_bars_tile_the_square_frame(rng):
+    n = 5
+    g = np.zeros((n, 6), np.float32)
+    g[:, :3] = rng.uniform(0, 3, (n, 3))
+    g[:, 3] = rng.uniform(0.7, 1.0, n)
+    g[:, 4] = g[:, 3] - 2 * rng.uniform(0.05, 0.12, n)
+    g[:, 5] = rng.uniform(0.02, 0.1, n)
+    mask = np.array([1, 0, 1, 1, 0], np.float32)
+    start = np.arange(n, dtype=np.int32) * 4
+    xf = wp.zeros(4 * n, dtype=wp.transform, device=DEV)
+    sc = wp.zeros(4 * n, dtype=wp.vec3, device=DEV)
+    cur = wp.zeros((n, 6), dtype=float, device=DEV)
+    wp.launch(gate.place_gate_bars, (n, 4), [arr(g), arr(mask), arr(start, int), cur, xf, sc], device=DEV)
+    pos, half = xf.numpy()[:, :3].reshape(n, 4, 3), sc.numpy().reshape(n, 4, 3)
+    for w in range(n):
+        if not mask[w]:
+            assert np.all(half[w] == 0) and np.all(cur.numpy()[w] == 0)
+            continue
+        np.testing.assert_array_equal(cur.numpy()[w], g[w])
+        lo, hi = pos[w] - half[w], pos[w] + half[w]
+        # outer square: the union of the bars spans l_out in y and z, the thickness in x
+        np.testing.assert_allclose(hi[:, 1].max() - lo[:, 1].min(), g[w, 3], atol=1e-6)
+        np.testing.assert_allclose(hi[:, 2].max() - lo[:, 2].min(), g[w, 3], atol=1e-6)
+        np.testing.assert_allclose(hi[:, 0] - lo[:, 0], g[w, 5], atol=1e-6)
+        # inner square: the opening between bottom-top and right-left is l_in
+        np.testing.assert_allclose(lo[0, 2] - hi[1, 2], g[w, 4], atol=1e-6)
+        np.testing.assert_allclose(lo[2, 1] - hi[3, 1], g[w, 4], atol=1e-6)
+        np.testing.assert_allclose((lo[0, 2] + hi[1, 2]) / 2, g[w, 2], atol=1e-6)
