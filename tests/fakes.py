@@ -6,12 +6,22 @@ FakeAMPEnv implements rsl_rl 5.5.1's VecEnv with the AMP contract of consjump.tr
 
 from __future__ import annotations
 
+import pytest
 import torch
 from tensordict import TensorDict
 
 from rsl_rl.env import VecEnv
 
 AMP_DIM = 43
+
+
+@pytest.fixture(scope="module", autouse=True)
+def one_torch_thread():
+    """Tensors here are tiny: one intra-op thread is faster, ~6x faster while others load the 2 cores."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
 
 
 class FakeAMPEnv(VecEnv):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 import torch
-from fakes import AMP_DIM, FakeAMPEnv, fake_reference_sampler
+from fakes import AMP_DIM, FakeAMPEnv, fake_reference_sampler, one_torch_thread  # noqa: F401 (autouse fixture)
 
 from consjump.training.amp import (
     AMPPPO,

@@ -6,7 +6,7 @@ import os
 
 import pytest
 import torch
-from fakes import FakeAMPEnv, fake_reference_sampler
+from fakes import FakeAMPEnv, fake_reference_sampler, one_torch_thread  # noqa: F401 (autouse fixture)
 
 from consjump.training.amp import AMPPPO, amp_runner_cfg
 from consjump.training.checkpoints import AtomicOnPolicyRunner, load_checkpoint, save_checkpoint_atomic
