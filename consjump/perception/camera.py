@@ -241,6 +241,8 @@ class Camera:
         uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
         d = np.asarray(depth, dtype=np.float64).reshape(-1)
         if d.shape[0] != uv.shape[0]:
-            raise ValueError(f"back_project needs one depth per pixel, got {uv.shape[0]} pixels and {d.shape[0]} depths")
+            raise ValueError(
+                f"back_project needs one depth per pixel, got {uv.shape[0]} pixels and {d.shape[0]} depths"
+            )
         xy = self.intrinsics.pixels_to_normalized(uv)
         return self.camera_to_world(np.column_stack([xy * d[:, None], d]))

@@ -17,7 +17,8 @@ def _cmd_detect(args) -> int:
 
     try:
         rgb, depth = load_rgb(args.rgb), load_depth(args.depth)
-        intr = load_intrinsics(args.intrinsics) if args.intrinsics else CameraIntrinsics.d435i(rgb.shape[1], rgb.shape[0])
+        h, w = rgb.shape[:2]
+        intr = load_intrinsics(args.intrinsics) if args.intrinsics else CameraIntrinsics.d435i(w, h)
         estimate = GateDetector(dark_threshold=args.dark_threshold).detect(rgb, depth, Camera(intr))
     except (FileNotFoundError, ValueError) as e:
         print(f"consjump detect: error: {e}", file=sys.stderr)
