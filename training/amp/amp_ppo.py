@@ -27,6 +27,8 @@ import torch
 from tensordict import TensorDict
 
 from rsl_rl.algorithms import PPO
+from rsl_rl.models import MLPModel
+from rsl_rl.storage import RolloutStorage
 
 from .discriminator import Discriminator, gradient_penalty, lsgan_loss
 from .replay_buffer import ReplayBuffer
@@ -81,9 +83,9 @@ class AMPPPO(PPO):
 
     def __init__(
         self,
-        actor,
-        critic,
-        storage,
+        actor: MLPModel,
+        critic: MLPModel,
+        storage: RolloutStorage,
         amp_cfg: dict | None = None,
         reference_sampler: ReferenceSampler | None = None,
         **ppo_kwargs,
@@ -133,8 +135,8 @@ class AMPPPO(PPO):
         if s.data_ptr() == obs[AMP_OBS_GROUP].data_ptr():
             raise ValueError(
                 f"Observation group '{AMP_OBS_GROUP}' returned by step() is the tensor of the previous step, updated "
-                "in place: return a new tensor each step (rsl_rl keeps the previous observations until the step is "
-                "processed)."
+                "in place. Return new tensors from step() (e.g. obs.clone()): rsl_rl stores the observation an action "
+                "was taken on only after the step, so in-place updates also corrupt PPO's rollout."
             )
         s_next = self._next_amp_state(obs, dones, extras)
         style = self.discriminator.style_reward(s, s_next)
