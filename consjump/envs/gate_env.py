@@ -1,0 +1,403 @@
+"""The high-level gate task as an rsl_rl VecEnv: at 10 Hz the policy picks (v_x_cmd, w_z_cmd); a frozen low-level
+actor tracks it for exactly `decimation` (5) low-level steps; events, rewards, episode ends and o_H are Warp kernels
+(consjump.kernels.gate_events). Torch is used only at the two policy boundaries."""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+import zipfile
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import torch
+import warp as wp
+from tensordict import TensorDict
+
+from consjump.config import LowLevelEnvConfig
+from consjump.envs.low_level import LowLevelEnv
+from consjump.kernels import gate_events as ge
+from consjump.kernels.frames import COORDS_PER_WORLD, DOFS_PER_WORLD
+from consjump.kernels.observations import POLICY_DIM as LOW_POLICY_DIM
+from consjump.kernels.resets import seed_rng
+from consjump.scenes import aliengo
+
+LowLevelPolicy = Callable[[torch.Tensor], torch.Tensor]
+"""Frozen low-level actor: policy observation (N, 45) -> joint actions (N, 12)."""
+
+STAT_NAMES = ge.EP_NAMES[: ge.NUM_STATS]
+
+
+# -- configuration ----------------------------------------------------------------------------------------------
+@dataclass
+class ActionLimitConfig:
+    """Limits of a_H: the command ranges the low level is trained on (SPEC); the policy is penalised beyond them
+    and the low level only ever sees commands clipped to them."""
+
+    v_x: tuple[float, float] = (0.0, 2.4)
+    w_z: tuple[float, float] = (-1.57, 1.57)
+
+
+@dataclass
+class GateRewardConfig:
+    weights: dict[str, float] = field(default_factory=lambda: dict(ge.REWARD_TERMS))
+
+
+@dataclass
+class GateEpisodeConfig:
+    episode_length_s: float = 8.0  # the farthest gate (6 m ahead, 1.8 m aside) takes ~5 s at a pacing speed
+    post_passage_s: float = 1.0  # land and keep running for this long after passage, then end (truncation)
+    end_on_miss: bool = True  # crossing the gate plane outside the inner square ends the episode (termination)
+
+
+@dataclass
+class GateEnvConfig:
+    """The gate task. Gate ranges are low.gate (SPEC); GateEnv forces the low-level settings the hierarchy needs
+    (gates on, commands only from the high level, start facing +x, no low-level time-out inside an episode)."""
+
+    low: LowLevelEnvConfig = field(default_factory=LowLevelEnvConfig)
+    actions: ActionLimitConfig = field(default_factory=ActionLimitConfig)
+    rewards: GateRewardConfig = field(default_factory=GateRewardConfig)
+    episode: GateEpisodeConfig = field(default_factory=GateEpisodeConfig)
+    decimation: int = 5  # low-level steps per high-level step (10 Hz over 50 Hz)
+    record_inner_trace: bool = False  # keep per-low-level-step traces of the last step (evaluation plots)
+
+    def validate(self) -> None:
+        if self.decimation <= 0:
+            raise ValueError(f"decimation must be positive, got {self.decimation}")
+        for name in ("v_x", "w_z"):
+            lo, hi = getattr(self.actions, name)
+            if lo > hi:
+                raise ValueError(f"actions.{name}: lower bound {lo} above upper bound {hi}")
+        unknown = set(self.rewards.weights) - set(ge.REWARD_NAMES)
+        if unknown:
+            raise ValueError(f"rewards.weights: unknown terms {sorted(unknown)}; known: {list(ge.REWARD_NAMES)}")
+        e = self.episode
+        if e.episode_length_s <= 0 or e.post_passage_s < 0:
+            raise ValueError(f"episode.episode_length_s must be positive and post_passage_s non-negative, got "
+                             f"{e.episode_length_s}, {e.post_passage_s}")
+        self.low.validate()
+
+    def force_low_level_settings(self) -> None:
+        low = self.low
+        low.gate.enabled = True
+        low.commands.resample_time = 0.0
+        low.init.yaw_range = 0.0
+        low.termination.episode_length_s = self.episode.episode_length_s + 1.0
+
+
+# -- frozen low-level actor -------------------------------------------------------------------------------------
+class LowLevelActor(torch.nn.Module):
+    """Deterministic rsl_rl MLP actor (observation normaliser + MLP, ELU), rebuilt from its state dict."""
+
+    def __init__(self, layer_shapes: list[tuple[int, int]], normalize: bool, eps: float = 1.0e-2):
+        super().__init__()
+        layers: list[torch.nn.Module] = []
+        for i, (out_dim, in_dim) in enumerate(layer_shapes):
+            layers.append(torch.nn.Linear(in_dim, out_dim))
+            if i < len(layer_shapes) - 1:
+                layers.append(torch.nn.ELU())
+        self.mlp = torch.nn.Sequential(*layers)
+        in_dim = layer_shapes[0][1]
+        self.normalize = normalize
+        self.eps = eps
+        self.register_buffer("mean", torch.zeros(1, in_dim))
+        self.register_buffer("std", torch.ones(1, in_dim))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        if self.normalize:
+            obs = (obs - self.mean) / (self.std + self.eps)
+        return self.mlp(obs)
+
+
+def untrained_low_level_policy(seed: int = 0, device: str | torch.device = "cpu",
+                               hidden_dims: tuple[int, ...] = (512, 256, 128)) -> LowLevelActor:
+    """A randomly initialised actor of the shipped architecture, for tests and CPU smoke runs."""
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        dims = [LOW_POLICY_DIM, *hidden_dims, aliengo.NUM_JOINTS]
+        actor = LowLevelActor([(dims[i + 1], dims[i]) for i in range(len(dims) - 1)], normalize=False)
+    return actor.to(device).eval()
+
+
+def _actor_from_state_dict(state: dict, path: str) -> LowLevelActor:
+    indices = sorted(int(k.split(".")[1]) for k in state if k.startswith("mlp.") and k.endswith(".weight"))
+    if not indices:
+        raise ValueError(f"{path}: actor_state_dict has no 'mlp.<i>.weight' entries: not an rsl_rl MLP actor")
+    shapes = [tuple(state[f"mlp.{i}.weight"].shape) for i in indices]
+    if shapes[-1][0] != aliengo.NUM_JOINTS:
+        raise ValueError(f"{path}: the actor outputs {shapes[-1][0]} values, the low level needs "
+                         f"{aliengo.NUM_JOINTS} joint actions (a non-Gaussian output head is not supported)")
+    normalize = "obs_normalizer._mean" in state
+    actor = LowLevelActor(shapes, normalize)
+    with torch.no_grad():
+        linear = [m for m in actor.mlp if isinstance(m, torch.nn.Linear)]
+        for layer, i in zip(linear, indices):
+            layer.weight.copy_(state[f"mlp.{i}.weight"])
+            layer.bias.copy_(state[f"mlp.{i}.bias"])
+        if normalize:
+            actor.mean.copy_(state["obs_normalizer._mean"].reshape(1, -1))
+            actor.std.copy_(state["obs_normalizer._std"].reshape(1, -1))
+    return actor.eval()
+
+
+def _is_torchscript(path: str) -> bool:
+    """TorchScript archives hold compiled code (<name>/code/...); rsl_rl checkpoints are pickled dicts."""
+    if not zipfile.is_zipfile(path):
+        return False
+    with zipfile.ZipFile(path) as z:
+        return any("/code/" in name for name in z.namelist())
+
+
+def load_low_level_policy(path: str | os.PathLike, device: str | torch.device = "cpu") -> LowLevelPolicy:
+    """The frozen low level from an rsl_rl checkpoint (model_<it>.pt: actor and its normaliser) or a TorchScript
+    file (rsl_rl's export_policy_to_jit). Fails naming the file when it is missing or was trained on another
+    observation size than the low-level env's 45."""
+    from consjump.training.checkpoints import load_checkpoint
+
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"low-level checkpoint not found: {path}")
+    if _is_torchscript(path):
+        policy = torch.jit.load(path, map_location=device).eval()
+        try:
+            with torch.no_grad():
+                out = policy(torch.zeros(1, LOW_POLICY_DIM, device=device))
+        except RuntimeError as e:
+            raise ValueError(f"{path}: the TorchScript low-level policy does not accept a ({LOW_POLICY_DIM},) "
+                             f"observation: {str(e).splitlines()[0]}") from e
+        if tuple(out.shape) != (1, aliengo.NUM_JOINTS):
+            raise ValueError(f"{path}: the TorchScript low-level policy returns shape {tuple(out.shape)} for one "
+                             f"observation, expected (1, {aliengo.NUM_JOINTS})")
+        return policy
+    ckpt = load_checkpoint(path, {"actor": LOW_POLICY_DIM}, map_location="cpu")
+    return _actor_from_state_dict(ckpt["actor_state_dict"], path).to(device)
+
+
+# -- the env ----------------------------------------------------------------------------------------------------
+class GateEnv:
+    """rsl_rl VecEnv: observation groups "policy" (38, o_H) and "critic" (41); actions (v_x_cmd, w_z_cmd)."""
+
+    num_actions = ge.NUM_ACTIONS
+    reward_names = ge.REWARD_NAMES
+    stat_names = STAT_NAMES
+
+    def __init__(self, cfg: GateEnvConfig, low_policy: LowLevelPolicy):
+        cfg = copy.deepcopy(cfg)
+        cfg.force_low_level_settings()
+        cfg.validate()
+        self.cfg = cfg
+        self.low = LowLevelEnv(cfg.low)
+        self.sim = self.low.sim
+        self.num_envs = self.low.num_envs
+        self.device = self.low.device
+        self.wp_device = self.low.wp_device
+        self.low_policy = low_policy
+        self.low_dt = self.low.control_dt
+        self.dt = cfg.decimation * self.low_dt
+        self.max_episode_length = int(round(cfg.episode.episode_length_s / self.dt))
+        with wp.ScopedDevice(self.wp_device):
+            self._alloc()
+        self._views()
+        self._check_low_policy()
+        self._shift_armed = False
+        self.inner_trace: dict[str, torch.Tensor] = {}
+        with wp.ScopedDevice(self.wp_device):
+            self.done.fill_(1.0)
+            self._reset_done(sample=True)
+            self.done.zero_()
+            self._observe()
+
+    def _alloc(self) -> None:
+        n, f32 = self.num_envs, dict(dtype=float)
+        self.rng = wp.zeros(n, dtype=wp.uint32)
+        wp.launch(seed_rng, n, [self.cfg.low.sim.seed + 104729, self.rng])
+        w = self.cfg.rewards.weights
+        self.reward_weights = wp.array([w.get(name, d) for name, d in ge.REWARD_TERMS], **f32)
+        self.actions = wp.zeros((n, ge.NUM_ACTIONS), **f32)
+        self.last_actions = wp.zeros((n, ge.NUM_ACTIONS), **f32)
+        self.held = wp.zeros((n, ge.NUM_ACTIONS), **f32)
+        self.limit_excess = wp.zeros(n, **f32)
+        self.energy = wp.zeros(n, **f32)
+        self.prev_pos = wp.zeros(n, dtype=wp.vec3)
+        self.ep = wp.zeros((n, ge.NUM_EP), **f32)
+        self.ep_final = wp.zeros((n, ge.NUM_EP), **f32)
+        self.terms = wp.zeros((n, ge.NUM_REWARDS), **f32)
+        self.reward = wp.zeros(n, **f32)
+        self.episode_sums = wp.zeros((n, ge.NUM_REWARDS), **f32)
+        self.episode_sums_final = wp.zeros((n, ge.NUM_REWARDS), **f32)
+        self.episode_length = wp.zeros(n, dtype=int)
+        self.terminated = wp.zeros(n, **f32)
+        self.truncated = wp.zeros(n, **f32)
+        self.done = wp.zeros(n, **f32)
+        self.gate_next = wp.zeros((n, ge.GATE_PARAMS), **f32)
+        self.shift_distance = wp.zeros(n, **f32)
+        self.shift_y = wp.zeros(n, **f32)
+        self.shift_pending = wp.zeros(n, **f32)
+        self.shift_mask = wp.zeros(n, **f32)
+        self.policy_obs = wp.zeros((n, ge.POLICY_DIM), **f32)
+        self.critic_obs = wp.zeros((n, ge.CRITIC_DIM), **f32)
+
+    def _views(self) -> None:
+        t = wp.to_torch
+        self.actions_t = t(self.actions)
+        self.held_t = t(self.held)
+        self.reward_t = t(self.reward)
+        self.done_t = t(self.done)
+        self.terminated_t = t(self.terminated)
+        self.truncated_t = t(self.truncated)
+        self.terms_t = t(self.terms)
+        self.ep_t = t(self.ep)
+        self.ep_final_t = t(self.ep_final)
+        self.episode_sums_t = t(self.episode_sums)
+        self.episode_sums_final_t = t(self.episode_sums_final)
+        self.episode_length_buf = t(self.episode_length)
+        self.gate_t = t(self.sim.gate)
+        self.energy_t = t(self.energy)
+        self.shift_pending_t = t(self.shift_pending)
+        self.obs = TensorDict({"policy": t(self.policy_obs), "critic": t(self.critic_obs)},
+                              batch_size=[self.num_envs], device=self.device)
+
+    def _check_low_policy(self) -> None:
+        obs = self.low.obs["policy"]
+        try:
+            with torch.no_grad():
+                out = self.low_policy(obs)
+        except RuntimeError as e:
+            raise ValueError(f"the low-level policy rejects the low-level observation of shape {tuple(obs.shape)}: "
+                             f"{str(e).splitlines()[0]}") from e
+        if tuple(out.shape) != (self.num_envs, aliengo.NUM_JOINTS):
+            raise ValueError(f"the low-level policy returns shape {tuple(out.shape)} for observations of shape "
+                             f"{tuple(obs.shape)}; expected ({self.num_envs}, {aliengo.NUM_JOINTS})")
+
+    # -- episode control ----------------------------------------------------------------------------------------
+    def _reset_done(self, sample: bool) -> None:
+        """New gates (sampled, or gate_next as given) and a fresh robot in the done worlds, then new episodes."""
+        g = self.cfg.low.gate
+        if sample:
+            wp.launch(ge.sample_gates, self.num_envs, [
+                self.done, self.rng, wp.vec3(g.x[0], g.y[0], g.z[0]), wp.vec3(g.x[1], g.y[1], g.z[1]),
+                wp.vec2(*g.l_out), wp.vec2(*g.bar_width), wp.vec2(*g.thickness), self.gate_next])
+        self.sim.set_gates(self.done, self.gate_next)
+        self.low.reset_worlds(self.done_t.bool())
+        wp.launch(ge.reset_episodes, self.num_envs, [
+            self.done, self.sim.state_0.joint_q, math.nan, self.ep, self.ep_final, self.episode_sums,
+            self.episode_sums_final, self.episode_length, self.last_actions, self.prev_pos, self.shift_pending])
+
+    def _observe(self) -> None:
+        s = self.sim
+        wp.launch(ge.high_level_observations, self.num_envs, [
+            s.state_0.joint_q, s.state_0.joint_qd, s.nominal_q, s.gate, self.last_actions, self.policy_obs,
+            self.critic_obs])
+
+    def reset_with_gates(self, gates: torch.Tensor) -> TensorDict:
+        """Restart every world with the given gates (N, 6: centre x, y, z, l_out, l_in, thickness), e.g. for seeded
+        evaluation suites. Statistics of unfinished episodes are dropped."""
+        if tuple(gates.shape) != (self.num_envs, ge.GATE_PARAMS):
+            raise ValueError(f"gates must have shape ({self.num_envs}, {ge.GATE_PARAMS}), got {tuple(gates.shape)}")
+        g = gates.detach().to(self.device, torch.float32)
+        if not bool(((g[:, 4] > 0) & (g[:, 4] < g[:, 3]) & (g[:, 5] > 0)).all()):
+            raise ValueError("every gate needs 0 < l_in < l_out and a positive thickness")
+        wp.to_torch(self.gate_next).copy_(g)
+        with wp.ScopedDevice(self.wp_device):
+            self.done.fill_(1.0)
+            self._reset_done(sample=False)
+            self.done.zero_()
+            self._observe()
+        self._shift_armed = False
+        return self.get_observations()
+
+    def set_gate_shift(self, trigger_distance: torch.Tensor, shift_y: torch.Tensor) -> None:
+        """Moving gates: in worlds with shift_y != 0 the gate moves shift_y sideways once the base is within
+        trigger_distance (m, along x) of it; checked once per high-level step, cleared when the episode ends."""
+        for name, x in (("trigger_distance", trigger_distance), ("shift_y", shift_y)):
+            if tuple(x.shape) != (self.num_envs,):
+                raise ValueError(f"{name} must have shape ({self.num_envs},), got {tuple(x.shape)}")
+        wp.to_torch(self.shift_distance).copy_(trigger_distance)
+        wp.to_torch(self.shift_y).copy_(shift_y)
+        self.shift_pending_t.copy_((shift_y != 0).to(torch.float32))
+        self._shift_armed = bool(self.shift_pending_t.any())
+
+    def _shift_gates(self) -> None:
+        wp.launch(ge.trigger_gate_shift, self.num_envs, [
+            self.sim.state_0.joint_q, self.sim.gate, self.shift_distance, self.shift_y, self.shift_pending,
+            self.gate_next, self.shift_mask])
+        if bool(wp.to_torch(self.shift_mask).any()):
+            self.sim.set_gates(self.shift_mask, self.gate_next)
+        self._shift_armed = bool(self.shift_pending_t.any())
+
+    # -- rsl_rl VecEnv ------------------------------------------------------------------------------------------
+    def get_observations(self) -> TensorDict:
+        return self.obs.clone()
+
+    def step(self, actions: torch.Tensor):
+        if actions.shape != (self.num_envs, self.num_actions):
+            raise ValueError(f"actions must have shape ({self.num_envs}, {self.num_actions}), got "
+                             f"{tuple(actions.shape)}")
+        self.actions_t.copy_(actions)
+        a, e, s, n = self.cfg.actions, self.cfg.episode, self.sim, self.num_envs
+        inner = []
+        with wp.ScopedDevice(self.wp_device):
+            wp.launch(ge.begin_step, n, [self.actions, wp.vec2(a.v_x[0], a.w_z[0]), wp.vec2(a.v_x[1], a.w_z[1]),
+                                         self.held, self.limit_excess, self.energy])
+            for _ in range(self.cfg.decimation):
+                wp.launch(ge.hold_command, n, [self.held, self.low.commands, self.low.policy_obs])
+                with torch.no_grad():
+                    low_actions = self.low_policy(self.low.obs["policy"])
+                self.low.step(low_actions)
+                wp.launch(ge.inner_step_events, n, [
+                    s.state_0.joint_q, s.state_0.joint_qd, s.torques, self.low.terminated, s.gate_contact_points,
+                    s.all_feet_air, s.foot_pos_world, aliengo.FOOT_RADIUS, s.gate, self.low_dt, e.post_passage_s,
+                    int(e.end_on_miss), self.prev_pos, self.energy, self.ep])
+                if self.cfg.record_inner_trace:
+                    inner.append(self._snapshot())
+            wp.launch(ge.end_step, n, [
+                s.state_0.joint_q, s.state_0.joint_qd, s.gate, self.actions, self.energy, self.limit_excess,
+                self.reward_weights, self.max_episode_length, int(e.end_on_miss), self.episode_length, self.ep,
+                self.last_actions, self.terms, self.reward, self.episode_sums, self.terminated, self.truncated,
+                self.done])
+            if self._shift_armed:
+                self._shift_gates()
+            done = self.done_t.bool()
+            any_done = bool(done.any())
+            if any_done:
+                self._reset_done(sample=True)
+            self._observe()
+        if inner:
+            self.inner_trace = {k: torch.stack([snap[k] for snap in inner]) for k in inner[0]}
+        extras = {"time_outs": self.truncated_t.clone(), "stats": self.ep_final_t[:, : ge.NUM_STATS].clone(),
+                  "log": self._episode_log(done) if any_done else {}}
+        return self.get_observations(), self.reward_t.clone(), self.done_t.clone(), extras
+
+    def _episode_log(self, done: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Values of the episodes that ended this step (one entry per episode, so rsl_rl's mean over the
+        iteration is a mean over episodes): reward-term sums divided by the maximum episode duration, as the
+        low level logs them, and the gate statistics."""
+        sums = self.episode_sums_final_t[done] / self.cfg.episode.episode_length_s
+        log = {f"/reward/{name}": sums[:, i] for i, name in enumerate(self.reward_names)}
+        fin = self.ep_final_t[done]
+        col = {name: fin[:, i] for i, name in enumerate(STAT_NAMES)}
+        log["/gate/success"] = col["passed"] * (1.0 - col["fell"])
+        for name in ("passed", "missed", "fell", "timeout", "collisions", "contact_time", "airborne_time",
+                     "peak_speed"):
+            log[f"/gate/{name}"] = col[name]
+        return log
+
+    # -- traces for evaluation ----------------------------------------------------------------------------------
+    def _snapshot(self) -> dict[str, torch.Tensor]:
+        q = wp.to_torch(self.sim.state_0.joint_q).view(self.num_envs, COORDS_PER_WORLD)
+        qd = wp.to_torch(self.sim.state_0.joint_qd).view(self.num_envs, DOFS_PER_WORLD)
+        return {"base_pos": q[:, :3].clone(), "base_quat": q[:, 3:7].clone(), "base_vel": qd[:, :3].clone(),
+                "joint_q": q[:, 7:].clone(), "torques": wp.to_torch(self.sim.torques).clone(),
+                "foot_contact": wp.to_torch(self.sim.foot_contact).clone(),
+                "all_feet_air": wp.to_torch(self.sim.all_feet_air).clone(), "command": self.held_t.clone(),
+                "gate": self.gate_t.clone(), "ended": self.ep_t[:, ge.ENDED].clone()}
+
+    def trace(self) -> dict[str, torch.Tensor]:
+        """The state after the last high-level step (clones): base pose and velocity, joints, torques, feet,
+        held command, raw action, gate, and the running episode statistics."""
+        snap = self._snapshot()
+        snap["action"] = self.actions_t.clone()
+        snap["episode"] = self.ep_t[:, : ge.NUM_STATS].clone()
+        return snap

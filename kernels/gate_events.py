@@ -1,0 +1,384 @@
+"""Per-world math of the high-level gate task (10 Hz over the 50 Hz low level): gate sampling, the held command,
+events checked after every low-level step (passage, collisions, fall, flight, clearance), the reward table, episode
+ends and the observation o_H of SPEC eq. (8).
+
+Episode state lives in one float array per world, `ep` (N, NUM_EP), so a reset is one masked copy and the eval
+report reads the same columns (`EP_NAMES`). Times are in seconds, positions in the world frame; worlds share one
+origin, the robot starts there facing +x and the gate plane is x = gate x.
+"""
+
+import warp as wp
+
+from consjump.kernels.frames import (
+    base_ang_vel_world,
+    base_lin_vel_world,
+    base_pos,
+    base_quat,
+    joint_pos,
+    joint_vel,
+    projected_gravity,
+)
+from consjump.kernels.gate import GATE_PARAMS, NUM_BARS, bar_centre_and_half_extents, yaw_alignment
+
+POLICY_DIM = 38  # w 3, g 3, q 12, qd 12, dphi_z 1, d_BG 3, a_H_{t-1} 2, l_out, l_in
+CRITIC_DIM = 41  # + base linear velocity (world frame)
+NUM_ACTIONS = 2  # (v_x_cmd, w_z_cmd)
+
+# Reward terms in buffer order (name, default weight); r = sum of weight * raw term.
+REWARD_TERMS = (
+    ("centre_tracking", 2.2),  # v_B . d_BG
+    ("yaw_rectification", -0.15),  # dphi_z
+    ("energy", -3.0e-5),  # sum over the inner steps of (tau . qd)^2
+    ("action_limits", -8.0),  # sum over actions of max(0, a - max, min - a)
+)
+REWARD_NAMES = tuple(name for name, _ in REWARD_TERMS)
+NUM_REWARDS = len(REWARD_TERMS)
+
+# Episode columns (float). Flags are 0/1.
+EP_NAMES = (
+    "passed",  # base centre crossed the gate plane inside the inner square
+    "missed",  # base centre crossed the gate plane outside the inner square
+    "fell",  # low-level termination (fall or non-finite state)
+    "timeout",  # episode length limit
+    "collisions",  # onsets of robot-gate contact
+    "contact_time",  # s with robot-gate contact
+    "airborne_time",  # s, longest stretch with all feet in the air
+    "take_off_distance",  # m, gate x minus base x where the flight that carried the base through began (NaN: none)
+    "peak_speed",  # m/s, largest horizontal base speed
+    "min_clearance",  # m, least distance of base centre and feet (less foot radius) to a bar; < 0: inside a bar
+    "crossing_y",  # m, base centre at the gate plane relative to the gate centre (NaN: no crossing)
+    "crossing_z",
+    "time",  # s since the episode began
+    "ended",  # the episode ends at the end of this high-level step
+    # working state, not a statistic
+    "in_contact",  # gate contact in the previous low-level step
+    "air_run",  # s of the current all-feet-air stretch
+    "air_start_x",  # base x when the current stretch began
+    "since_passage",  # s since passage
+)
+NUM_EP = len(EP_NAMES)
+NUM_STATS = EP_NAMES.index("ended")
+(PASSED, MISSED, FELL, TIMEOUT, COLLISIONS, CONTACT_TIME, AIRBORNE, TAKE_OFF, PEAK_SPEED, MIN_CLEARANCE, CROSS_Y,
+ CROSS_Z, TIME, ENDED, IN_CONTACT, AIR_RUN, AIR_START_X, SINCE_PASSAGE) = range(NUM_EP)
+CLEARANCE_INIT = 1.0e3
+
+
+@wp.kernel
+def sample_gates(
+    done: wp.array(dtype=float),
+    rng: wp.array(dtype=wp.uint32),
+    centre_lo: wp.vec3,
+    centre_hi: wp.vec3,
+    l_out_range: wp.vec2,
+    bar_width_range: wp.vec2,
+    thickness_range: wp.vec2,
+    gate_out: wp.array2d(dtype=float),
+):
+    """A uniform gate (SPEC ranges) for every done world; l_in = l_out - 2 * bar width."""
+    w = wp.tid()
+    if done[w] == 0.0:
+        return
+    s = rng[w]
+    for i in range(3):
+        gate_out[w, i] = centre_lo[i] + (centre_hi[i] - centre_lo[i]) * wp.randf(s)
+    l_out = l_out_range[0] + (l_out_range[1] - l_out_range[0]) * wp.randf(s)
+    bar = bar_width_range[0] + (bar_width_range[1] - bar_width_range[0]) * wp.randf(s)
+    gate_out[w, 3] = l_out
+    gate_out[w, 4] = l_out - 2.0 * bar
+    gate_out[w, 5] = thickness_range[0] + (thickness_range[1] - thickness_range[0]) * wp.randf(s)
+    rng[w] = s
+
+
+@wp.kernel
+def begin_step(
+    actions: wp.array2d(dtype=float),
+    a_min: wp.vec2,
+    a_max: wp.vec2,
+    held: wp.array2d(dtype=float),
+    limit_excess: wp.array(dtype=float),
+    energy: wp.array(dtype=float),
+):
+    """Held command = action clipped to the limits (the low level knows no other range); the excess is penalised."""
+    w = wp.tid()
+    excess = float(0.0)
+    for i in range(NUM_ACTIONS):
+        a = actions[w, i]
+        excess += wp.max(0.0, wp.max(a - a_max[i], a_min[i] - a))
+        held[w, i] = wp.clamp(a, a_min[i], a_max[i])
+    limit_excess[w] = excess
+    energy[w] = 0.0
+
+
+@wp.kernel
+def hold_command(held: wp.array2d(dtype=float), commands: wp.array2d(dtype=float),
+                 low_obs: wp.array2d(dtype=float)):
+    """Write (v_x, 0, w_z) into the low level's command and into its policy observation (columns 42:45), which
+    was assembled at the end of the previous low-level step, possibly with an older command."""
+    w = wp.tid()
+    commands[w, 0] = held[w, 0]
+    commands[w, 1] = 0.0
+    commands[w, 2] = held[w, 1]
+    low_obs[w, 42] = held[w, 0]
+    low_obs[w, 43] = 0.0
+    low_obs[w, 44] = held[w, 1]
+
+
+@wp.func
+def box_distance(p: wp.vec3, c: wp.vec3, h: wp.vec3) -> float:
+    """Signed distance of point p to an axis-aligned box (centre c, half extents h); negative inside."""
+    q = wp.vec3(wp.abs(p[0] - c[0]) - h[0], wp.abs(p[1] - c[1]) - h[1], wp.abs(p[2] - c[2]) - h[2])
+    outside = wp.length(wp.vec3(wp.max(q[0], 0.0), wp.max(q[1], 0.0), wp.max(q[2], 0.0)))
+    inside = wp.min(wp.max(q[0], wp.max(q[1], q[2])), 0.0)
+    return outside + inside
+
+
+@wp.func
+def frame_distance(gate: wp.array2d(dtype=float), w: int, p: wp.vec3) -> float:
+    d = float(CLEARANCE_INIT)
+    for bar in range(NUM_BARS):
+        c, h = bar_centre_and_half_extents(gate, w, bar)
+        d = wp.min(d, box_distance(p, c, h))
+    return d
+
+
+@wp.kernel
+def inner_step_events(
+    joint_q: wp.array(dtype=float),
+    joint_qd: wp.array(dtype=float),
+    torques: wp.array2d(dtype=float),
+    low_terminated: wp.array(dtype=float),
+    gate_contact_points: wp.array(dtype=int),
+    all_feet_air: wp.array(dtype=float),
+    foot_pos_world: wp.array2d(dtype=wp.vec3),
+    foot_radius: float,
+    gate: wp.array2d(dtype=float),
+    control_dt: float,
+    post_passage_s: float,
+    end_on_miss: int,
+    prev_pos: wp.array(dtype=wp.vec3),
+    energy: wp.array(dtype=float),
+    ep: wp.array2d(dtype=float),
+):
+    """Events of one low-level step. Once the episode is marked ended, later inner steps of the same high-level
+    step change nothing (the low level may already have reset a fallen world in its graph)."""
+    w = wp.tid()
+    if ep[w, ENDED] != 0.0:
+        return
+    if low_terminated[w] != 0.0:
+        ep[w, FELL] = 1.0
+        ep[w, ENDED] = 1.0
+        return
+    p = base_pos(joint_q, w)
+    v = base_lin_vel_world(joint_qd, w)
+    power = float(0.0)
+    for j in range(12):
+        power += torques[w, j] * joint_vel(joint_qd, w, j)
+    energy[w] += power * power
+    ep[w, TIME] += control_dt
+    ep[w, PEAK_SPEED] = wp.max(ep[w, PEAK_SPEED], wp.sqrt(v[0] * v[0] + v[1] * v[1]))
+
+    contact = gate_contact_points[w] > 0
+    if contact:
+        if ep[w, IN_CONTACT] == 0.0:
+            ep[w, COLLISIONS] += 1.0
+        ep[w, CONTACT_TIME] += control_dt
+        ep[w, IN_CONTACT] = 1.0
+    else:
+        ep[w, IN_CONTACT] = 0.0
+
+    if all_feet_air[w] != 0.0:
+        if ep[w, AIR_RUN] == 0.0:
+            ep[w, AIR_START_X] = prev_pos[w][0]
+        ep[w, AIR_RUN] += control_dt
+        ep[w, AIRBORNE] = wp.max(ep[w, AIRBORNE], ep[w, AIR_RUN])
+    else:
+        ep[w, AIR_RUN] = 0.0
+
+    clearance = frame_distance(gate, w, p)
+    for k in range(4):
+        clearance = wp.min(clearance, frame_distance(gate, w, foot_pos_world[w, k]) - foot_radius)
+    ep[w, MIN_CLEARANCE] = wp.min(ep[w, MIN_CLEARANCE], clearance)
+
+    gx = gate[w, 0]
+    p0 = prev_pos[w]
+    if ep[w, PASSED] == 0.0 and p0[0] < gx and p[0] >= gx:
+        t = (gx - p0[0]) / (p[0] - p0[0])
+        dy = p0[1] + t * (p[1] - p0[1]) - gate[w, 1]
+        dz = p0[2] + t * (p[2] - p0[2]) - gate[w, 2]
+        ep[w, CROSS_Y] = dy
+        ep[w, CROSS_Z] = dz
+        half_in = 0.5 * gate[w, 4]
+        if wp.abs(dy) < half_in and wp.abs(dz) < half_in:
+            ep[w, PASSED] = 1.0
+            ep[w, MISSED] = 0.0
+            if ep[w, AIR_RUN] > 0.0:
+                ep[w, TAKE_OFF] = gx - ep[w, AIR_START_X]
+        else:
+            ep[w, MISSED] = 1.0
+            if end_on_miss != 0:
+                ep[w, ENDED] = 1.0
+    elif ep[w, PASSED] != 0.0:
+        ep[w, SINCE_PASSAGE] += control_dt
+        if ep[w, SINCE_PASSAGE] >= post_passage_s - 0.5 * control_dt:
+            ep[w, ENDED] = 1.0
+    prev_pos[w] = p
+
+
+@wp.func
+def reward_direction(joint_q: wp.array(dtype=float), gate: wp.array2d(dtype=float), w: int, passed: float) -> wp.vec3:
+    """d_BG before passage; after it the gate's forward normal +x, so running on past the gate is not penalised
+    for leaving the gate behind (our choice: the paper only says the robot lands and keeps running)."""
+    if passed != 0.0:
+        return wp.vec3(1.0, 0.0, 0.0)
+    rel = wp.vec3(gate[w, 0], gate[w, 1], gate[w, 2]) - base_pos(joint_q, w)
+    n = wp.length(rel)
+    if n < 1.0e-9:
+        return wp.vec3(0.0)
+    return rel / n
+
+
+@wp.kernel
+def end_step(
+    joint_q: wp.array(dtype=float),
+    joint_qd: wp.array(dtype=float),
+    gate: wp.array2d(dtype=float),
+    actions: wp.array2d(dtype=float),
+    energy: wp.array(dtype=float),
+    limit_excess: wp.array(dtype=float),
+    weights: wp.array(dtype=float),
+    max_episode_length: int,
+    end_on_miss: int,
+    episode_length: wp.array(dtype=int),
+    ep: wp.array2d(dtype=float),
+    last_actions: wp.array2d(dtype=float),
+    terms: wp.array2d(dtype=float),
+    reward: wp.array(dtype=float),
+    episode_sums: wp.array2d(dtype=float),
+    terminated: wp.array(dtype=float),
+    truncated: wp.array(dtype=float),
+    done: wp.array(dtype=float),
+):
+    """Reward table of SPEC on the state after the inner steps, then episode ends: fall or miss terminate;
+    the post-passage run and the length limit truncate (the critic bootstraps through them)."""
+    w = wp.tid()
+    d = reward_direction(joint_q, gate, w, ep[w, PASSED])
+    v = base_lin_vel_world(joint_qd, w)
+    heading = wp.quat_rotate(base_quat(joint_q, w), wp.vec3(1.0, 0.0, 0.0))
+    raw = wp.vector(wp.dot(v, d), yaw_alignment(d, v, heading), energy[w], limit_excess[w], length=4, dtype=float)
+    r = float(0.0)
+    for i in range(NUM_REWARDS):
+        t = weights[i] * raw[i]
+        terms[w, i] = t
+        episode_sums[w, i] += t
+        r += t
+    if not wp.isfinite(r):
+        r = 0.0
+    reward[w] = r
+    for i in range(NUM_ACTIONS):
+        last_actions[w, i] = actions[w, i]
+    episode_length[w] += 1
+    term = ep[w, FELL] != 0.0 or (end_on_miss != 0 and ep[w, MISSED] != 0.0)
+    trunc = not term and (ep[w, ENDED] != 0.0 or episode_length[w] >= max_episode_length)
+    if trunc and ep[w, ENDED] == 0.0:
+        ep[w, TIMEOUT] = 1.0
+    terminated[w] = wp.where(term, 1.0, 0.0)
+    truncated[w] = wp.where(trunc, 1.0, 0.0)
+    done[w] = wp.where(term or trunc, 1.0, 0.0)
+
+
+@wp.kernel
+def reset_episodes(
+    done: wp.array(dtype=float),
+    joint_q: wp.array(dtype=float),
+    nan: float,
+    ep: wp.array2d(dtype=float),
+    ep_final: wp.array2d(dtype=float),
+    episode_sums: wp.array2d(dtype=float),
+    episode_sums_final: wp.array2d(dtype=float),
+    episode_length: wp.array(dtype=int),
+    last_actions: wp.array2d(dtype=float),
+    prev_pos: wp.array(dtype=wp.vec3),
+    shift_pending: wp.array(dtype=float),
+):
+    """Keep the ended episode's statistics in *_final, then start a new one from the (already reset) robot."""
+    w = wp.tid()
+    if done[w] == 0.0:
+        return
+    for i in range(NUM_EP):
+        ep_final[w, i] = ep[w, i]
+        ep[w, i] = 0.0
+    ep[w, TAKE_OFF] = nan
+    ep[w, CROSS_Y] = nan
+    ep[w, CROSS_Z] = nan
+    ep[w, MIN_CLEARANCE] = CLEARANCE_INIT
+    for i in range(NUM_REWARDS):
+        episode_sums_final[w, i] = episode_sums[w, i]
+        episode_sums[w, i] = 0.0
+    for i in range(NUM_ACTIONS):
+        last_actions[w, i] = 0.0
+    episode_length[w] = 0
+    prev_pos[w] = base_pos(joint_q, w)
+    shift_pending[w] = 0.0
+
+
+@wp.kernel
+def high_level_observations(
+    joint_q: wp.array(dtype=float),
+    joint_qd: wp.array(dtype=float),
+    nominal_q: wp.array(dtype=float),
+    gate: wp.array2d(dtype=float),
+    last_actions: wp.array2d(dtype=float),
+    policy_obs: wp.array2d(dtype=float),
+    critic_obs: wp.array2d(dtype=float),
+):
+    """o_H (SPEC eq. 8): w and g in the base frame and q - q_nominal, qd as the low level sees them; d_BG (unit,
+    world frame), dphi_z, a_H_{t-1} (raw), l_out, l_in. The critic adds the base linear velocity (world frame)."""
+    w = wp.tid()
+    q = base_quat(joint_q, w)
+    ang = wp.quat_rotate_inv(q, base_ang_vel_world(joint_qd, w))
+    g = projected_gravity(q)
+    v = base_lin_vel_world(joint_qd, w)
+    rel = wp.vec3(gate[w, 0], gate[w, 1], gate[w, 2]) - base_pos(joint_q, w)
+    n = wp.length(rel)
+    d = wp.vec3(0.0)
+    if n > 1.0e-9:
+        d = rel / n
+    heading = wp.quat_rotate(q, wp.vec3(1.0, 0.0, 0.0))
+    for i in range(3):
+        policy_obs[w, i] = ang[i]
+        policy_obs[w, 3 + i] = g[i]
+        policy_obs[w, 31 + i] = d[i]
+    for j in range(12):
+        policy_obs[w, 6 + j] = joint_pos(joint_q, w, j) - nominal_q[j]
+        policy_obs[w, 18 + j] = joint_vel(joint_qd, w, j)
+    policy_obs[w, 30] = yaw_alignment(d, v, heading)
+    policy_obs[w, 34] = last_actions[w, 0]
+    policy_obs[w, 35] = last_actions[w, 1]
+    policy_obs[w, 36] = gate[w, 3]
+    policy_obs[w, 37] = gate[w, 4]
+    for i in range(POLICY_DIM):
+        critic_obs[w, i] = policy_obs[w, i]
+    for i in range(3):
+        critic_obs[w, POLICY_DIM + i] = v[i]
+
+
+@wp.kernel
+def trigger_gate_shift(
+    joint_q: wp.array(dtype=float),
+    gate: wp.array2d(dtype=float),
+    trigger_distance: wp.array(dtype=float),
+    shift_y: wp.array(dtype=float),
+    pending: wp.array(dtype=float),
+    gate_out: wp.array2d(dtype=float),
+    mask: wp.array(dtype=float),
+):
+    """Moving-gate trials: once the base is within trigger_distance (along x) of a pending gate, move it sideways."""
+    w = wp.tid()
+    mask[w] = 0.0
+    if pending[w] == 0.0 or gate[w, 0] - base_pos(joint_q, w)[0] > trigger_distance[w]:
+        return
+    for i in range(GATE_PARAMS):
+        gate_out[w, i] = gate[w, i]
+    gate_out[w, 1] = gate[w, 1] + shift_y[w]
+    pending[w] = 0.0
+    mask[w] = 1.0
