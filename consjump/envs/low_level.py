@@ -10,6 +10,7 @@ from tensordict import TensorDict
 
 from consjump import amp_state as amp_layout
 from consjump.config import LowLevelEnvConfig
+from consjump.envs.reference_init import frames_to_states
 from consjump.envs.sim import Simulation
 from consjump.kernels import observations, resets, rewards, terminations
 from consjump.scenes import aliengo
@@ -34,6 +35,7 @@ class LowLevelEnv:
             self._alloc()
         self._views()
         self._graph = None
+        self._reference_sampler = None
         self._steps_since_check = 0
         self.overflow_check_interval = 1 if self.wp_device.is_cpu else 50
         with wp.ScopedDevice(self.wp_device):
@@ -170,7 +172,8 @@ class LowLevelEnv:
 
     # -- rsl_rl VecEnv ------------------------------------------------------------------------------------------
     def get_observations(self) -> TensorDict:
-        return self.obs
+        """A copy: rsl_rl keeps observations across steps, and the buffers behind self.obs change in place."""
+        return self.obs.clone()
 
     def step(self, actions: torch.Tensor):
         if actions.shape != (self.num_envs, self.num_actions):
@@ -181,13 +184,15 @@ class LowLevelEnv:
                 wp.capture_launch(self._graph)
             else:
                 self._step_body()
+        if self._reference_sampler is not None:
+            self._refresh_reference_init()
         self._steps_since_check += 1
         if self._steps_since_check >= self.overflow_check_interval:
             self._steps_since_check = 0
             self.sim.check_overflow()
         extras = {"time_outs": self.truncated_t.clone(), "amp_terminal": self.amp_terminal_t.clone(),
                   "log": self._episode_log()}
-        return self.obs, self.reward_t.clone(), self.done_t.clone(), extras
+        return self.obs.clone(), self.reward_t.clone(), self.done_t.clone(), extras
 
     def _episode_log(self) -> dict[str, torch.Tensor]:
         """Per-term episode sums of the worlds that finished this step, averaged and divided by the maximum
@@ -201,6 +206,24 @@ class LowLevelEnv:
         return log
 
     # -- helpers for users and tasks ----------------------------------------------------------------------------
+    def set_reference_init(self, sample_frames, fraction: float, seed: int = 0) -> None:
+        """Start a share `fraction` of episodes from reference frames: sample_frames(n) -> dict of motion frames
+        (consjump.motions.MotionLibrary.sample_frames). Refreshed after every step, outside the graph."""
+        if not 0.0 <= fraction <= 1.0:
+            raise ValueError(f"reference-init fraction must be in [0, 1], got {fraction}")
+        self._reference_sampler = sample_frames
+        self._reference_fraction = fraction
+        self._reference_gen = torch.Generator(device=self.device).manual_seed(seed)
+        self._refresh_reference_init()
+
+    def _refresh_reference_init(self) -> None:
+        n, gen = self.num_envs, self._reference_gen
+        q, qd = frames_to_states(self._reference_sampler(n, gen),
+                                 (torch.rand(n, device=self.device, generator=gen) * 2 - 1) * self.cfg.init.yaw_range)
+        use = torch.rand(n, device=self.device, generator=gen) < self._reference_fraction
+        self.init_q_t[use] = q[use]
+        self.init_qd_t[use] = qd[use]
+
     @property
     def non_finite_resets(self) -> int:
         """Worlds reset because their state became NaN/inf since construction."""
