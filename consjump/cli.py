@@ -74,6 +74,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE", help="config override")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_cmd_bench)
+
+    from consjump.motions.cli import add_parser as add_motions_parser
+    from consjump.perception.cli import add_detect_parser, add_eval_parser
+    from consjump.training.low_level import add_train_low_args, run_train_low
+
+    train = sub.add_parser("train", help="train a policy").add_subparsers(dest="task", required=True)
+    p = train.add_parser("low", help="the AMP skill policy (velocity tracking with motion style)")
+    add_train_low_args(p)
+    p.set_defaults(func=run_train_low)
+
+    evaluate = sub.add_parser("eval", help="evaluate a policy or the detector").add_subparsers(dest="task",
+                                                                                             required=True)
+    add_eval_parser(evaluate, "perception")
+    add_motions_parser(sub)
+    add_detect_parser(sub)
     return parser
 
 

@@ -63,7 +63,11 @@ def _cmd_eval(args) -> int:
 
 def add_parsers(subparsers) -> None:
     """Register `detect` and `eval-perception` on an argparse subparsers object."""
-    defaults = EvalConfig()
+    add_detect_parser(subparsers)
+    add_eval_parser(subparsers, "eval-perception")
+
+
+def add_detect_parser(subparsers) -> None:
     p = subparsers.add_parser("detect", help="detect the gate in one RGB-D frame (prints the estimate as JSON)")
     p.add_argument("rgb", help="colour image (PNG/JPEG)")
     p.add_argument("depth", help="aligned depth: .npy float metres or 16-bit PNG millimetres")
@@ -73,7 +77,10 @@ def add_parsers(subparsers) -> None:
     p.add_argument("--dark-threshold", type=int, default=70, help="grey level below which a pixel is gate")
     p.set_defaults(func=_cmd_detect)
 
-    p = subparsers.add_parser("eval-perception", help="detector accuracy on simulated approaches (JSON + plots)")
+
+def add_eval_parser(subparsers, name: str) -> None:
+    defaults = EvalConfig()
+    p = subparsers.add_parser(name, help="detector accuracy on simulated approaches (JSON + plots)")
     p.add_argument("--out", default="runs/perception_eval", help="output directory")
     p.add_argument("--renderer", choices=RENDERERS, default=defaults.renderer)
     p.add_argument("--distances", type=float, nargs="+", default=list(defaults.distances))

@@ -1,0 +1,55 @@
+"""`consjump train low` end to end on CPU: 8 worlds, 2 iterations, checkpoint, resume."""
+
+import glob
+import json
+import os
+
+import pytest
+import torch
+
+from consjump.cli import main
+from consjump.training.checkpoints import load_checkpoint
+
+
+@pytest.fixture(scope="module")
+def first_run(tmp_path_factory):
+    root = str(tmp_path_factory.mktemp("logs"))
+    torch.set_num_threads(1)
+    args = ["train", "low", "--num-envs", "8", "--max-iterations", "2", "--log-root", root, "--run-name", "a",
+            "--runner-set", "save_interval=1"]
+    assert main(args) == 0
+    (run,) = glob.glob(os.path.join(root, "*_a"))
+    return root, run
+
+
+def test_run_folder_has_checkpoints_config_and_events(first_run):
+    _, run = first_run
+    names = sorted(os.listdir(run))
+    assert "config.json" in names and "model_1.pt" in names
+    assert any(n.startswith("events.out.tfevents") for n in names)
+    cfg = json.load(open(os.path.join(run, "config.json")))
+    assert cfg["env"]["sim"]["num_envs"] == 8 and cfg["motions"] == "built-in"
+    assert "jump_2.2" in cfg["motion_clips"]
+    ckpt = load_checkpoint(os.path.join(run, "model_1.pt"), {"actor": 45, "critic": 48, "amp": 43})
+    assert ckpt["iter"] == 1 and "amp_discriminator_state_dict" in ckpt
+    assert "amp_replay_buffer" not in ckpt  # kept out of checkpoints (size); it refills after a resume
+
+
+def test_resume_restores_state_and_continues(first_run):
+    root, run = first_run
+    before = torch.load(os.path.join(run, "model_1.pt"), weights_only=True)
+    assert main(["train", "low", "--num-envs", "8", "--max-iterations", "1", "--log-root", root, "--resume",
+                 "--load-run", os.path.basename(run), "--run-name", "b", "--runner-set", "save_interval=1"]) == 0
+    (resumed,) = glob.glob(os.path.join(root, "*_b"))
+    cfg = json.load(open(os.path.join(resumed, "config.json")))
+    assert cfg["resumed_from"].endswith("model_1.pt")
+    after = torch.load(os.path.join(resumed, "model_2.pt"), weights_only=True)
+    assert after["iter"] == 2
+    # the resumed run trained on from the loaded weights: same shapes, changed values
+    w0, w1 = before["actor_state_dict"]["mlp.0.weight"], after["actor_state_dict"]["mlp.0.weight"]
+    assert w0.shape == w1.shape and not torch.equal(w0, w1)
+
+
+def test_resume_without_runs_fails_clearly(tmp_path, capsys):
+    assert main(["train", "low", "--resume", "--log-root", str(tmp_path)]) == 2
+    assert "no run with a model_<it>.pt" in capsys.readouterr().err

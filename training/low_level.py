@@ -1,0 +1,89 @@
+"""`consjump train low`: the AMP skill policy (AMPPPO on rsl_rl's runner) on LowLevelEnv with the motion library
+as reference data and as a source of initial states. Run folder: logs/low/<YYYY-mm-dd_HH-MM-SS>_<name>/."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import functools
+import os
+
+import torch
+
+from consjump.config import LowLevelEnvConfig, apply_overrides
+from consjump.envs.low_level import LowLevelEnv
+from consjump.motions import MotionLibrary
+from consjump.training.amp import amp_runner_cfg
+from consjump.training.checkpoints import AtomicOnPolicyRunner
+from consjump.training.runs import apply_runner_overrides, latest_checkpoint, learn, make_run_dir, write_json_atomic
+
+LOG_ROOT = os.path.join("logs", "low")
+
+
+def low_runner_cfg(num_envs: int) -> dict:
+    """AMP runner config; the replay buffer holds ~5 iterations of policy pairs (at most 1e6) and is left out of
+    checkpoints (it refills within those 5 iterations after a resume; a full one would add ~344 MB a file)."""
+    cfg = amp_runner_cfg()
+    amp = cfg["algorithm"]["amp_cfg"]
+    amp["replay_buffer_capacity"] = int(min(1_000_000, max(10_000, 5 * num_envs * cfg["num_steps_per_env"])))
+    amp["save_replay_buffer"] = False
+    return cfg
+
+
+def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, motions: str | None = None,
+              reference_init: float = 0.5, log_root: str = LOG_ROOT, run_name: str = "",
+              resume_from: str | None = None) -> str:
+    """Train (or resume from a checkpoint into a new run folder); returns the run folder."""
+    if iterations <= 0:
+        raise ValueError(f"--max-iterations must be positive, got {iterations}")
+    if resume_from is not None and not os.path.isfile(resume_from):
+        raise FileNotFoundError(f"checkpoint to resume not found: {resume_from}")
+    env_cfg.validate()
+    torch.manual_seed(env_cfg.sim.seed)
+    env = LowLevelEnv(env_cfg)
+    library = MotionLibrary.load(motions, device=env.device, seed=env_cfg.sim.seed)
+    env.set_reference_init(library.sample_frames, reference_init, seed=env_cfg.sim.seed)
+    run_dir = make_run_dir(log_root, run_name)
+    runner_cfg = copy.deepcopy(runner_cfg)
+    write_json_atomic({"env": dataclasses.asdict(env_cfg), "runner": runner_cfg, "motions": motions or "built-in",
+                       "motion_clips": library.names, "reference_init": reference_init,
+                       "resumed_from": resume_from, "max_iterations": iterations},
+                      os.path.join(run_dir, "config.json"))
+    runner = AtomicOnPolicyRunner(env, runner_cfg, log_dir=run_dir, device=str(env.device))
+    gen = torch.Generator(device=env.device).manual_seed(env_cfg.sim.seed + 1)
+    runner.alg.set_reference_sampler(functools.partial(library.sample_amp_pairs, dt=env.control_dt, generator=gen))
+    learn(runner, run_dir, iterations, resume_from)
+    return run_dir
+
+
+def add_train_low_args(p) -> None:
+    p.add_argument("--num-envs", type=int, default=16)
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--max-iterations", type=int, default=10)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--motions", default=None, help="motion folder/file (default: the built-in library)")
+    p.add_argument("--reference-init", type=float, default=0.5, help="share of episodes started from motion frames")
+    p.add_argument("--resume", action="store_true", help="continue from the newest run's last checkpoint")
+    p.add_argument("--load-run", default=None, help="with --resume: the run folder (name under logs/low or path)")
+    p.add_argument("--checkpoint", default=None, help="continue from this checkpoint file")
+    p.add_argument("--run-name", default="")
+    p.add_argument("--log-root", default=LOG_ROOT)
+    p.add_argument("--headless", action="store_true", help="accepted for legged_gym habits; training never renders")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE", help="env config override")
+    p.add_argument("--runner-set", action="append", default=[], metavar="KEY.SUB=VALUE",
+                   help="rsl_rl runner config override, e.g. algorithm.learning_rate=5e-4")
+
+
+def run_train_low(args) -> int:
+    cfg = LowLevelEnvConfig()
+    cfg.sim.num_envs, cfg.sim.device, cfg.sim.seed = args.num_envs, args.device, args.seed
+    apply_overrides(cfg, args.set)
+    resume_from = args.checkpoint
+    if args.resume and resume_from is None:
+        resume_from = latest_checkpoint(args.log_root, args.load_run)
+    runner_cfg = apply_runner_overrides(low_runner_cfg(cfg.sim.num_envs), args.runner_set)
+    run_dir = train_low(cfg, runner_cfg, args.max_iterations, motions=args.motions,
+                        reference_init=args.reference_init, log_root=args.log_root, run_name=args.run_name,
+                        resume_from=resume_from)
+    print(f"run folder: {run_dir}")
+    return 0
