@@ -17,11 +17,13 @@ from tensordict import TensorDict
 
 from consjump.config import LowLevelEnvConfig
 from consjump.envs.low_level import LowLevelEnv
+from consjump.envs.sim import resolve_device
 from consjump.kernels import gate_events as ge
 from consjump.kernels.frames import COORDS_PER_WORLD, DOFS_PER_WORLD
 from consjump.kernels.observations import POLICY_DIM as LOW_POLICY_DIM
 from consjump.kernels.resets import seed_rng
 from consjump.scenes import aliengo
+from consjump.training.checkpoints import load_checkpoint
 
 LowLevelPolicy = Callable[[torch.Tensor], torch.Tensor]
 """Frozen low-level actor: policy observation (N, 45) -> joint actions (N, 12)."""
@@ -87,8 +89,8 @@ class GateEnvConfig:
         low.termination.episode_length_s = self.episode.episode_length_s + 1.0
 
 
-# -- frozen low-level actor -------------------------------------------------------------------------------------
-class LowLevelActor(torch.nn.Module):
+# -- frozen actors ------------------------------------------------------------------------------------------------
+class MLPActor(torch.nn.Module):
     """Deterministic rsl_rl MLP actor (observation normaliser + MLP, ELU), rebuilt from its state dict."""
 
     def __init__(self, layer_shapes: list[tuple[int, int]], normalize: bool, eps: float = 1.0e-2):
@@ -112,25 +114,25 @@ class LowLevelActor(torch.nn.Module):
 
 
 def untrained_low_level_policy(seed: int = 0, device: str | torch.device = "cpu",
-                               hidden_dims: tuple[int, ...] = (512, 256, 128)) -> LowLevelActor:
+                               hidden_dims: tuple[int, ...] = (512, 256, 128)) -> MLPActor:
     """A randomly initialised actor of the shipped architecture, for tests and CPU smoke runs."""
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
         dims = [LOW_POLICY_DIM, *hidden_dims, aliengo.NUM_JOINTS]
-        actor = LowLevelActor([(dims[i + 1], dims[i]) for i in range(len(dims) - 1)], normalize=False)
+        actor = MLPActor([(dims[i + 1], dims[i]) for i in range(len(dims) - 1)], normalize=False)
     return actor.to(device).eval()
 
 
-def _actor_from_state_dict(state: dict, path: str) -> LowLevelActor:
+def _actor_from_state_dict(state: dict, path: str, num_actions: int) -> MLPActor:
     indices = sorted(int(k.split(".")[1]) for k in state if k.startswith("mlp.") and k.endswith(".weight"))
     if not indices:
         raise ValueError(f"{path}: actor_state_dict has no 'mlp.<i>.weight' entries: not an rsl_rl MLP actor")
     shapes = [tuple(state[f"mlp.{i}.weight"].shape) for i in indices]
-    if shapes[-1][0] != aliengo.NUM_JOINTS:
-        raise ValueError(f"{path}: the actor outputs {shapes[-1][0]} values, the low level needs "
-                         f"{aliengo.NUM_JOINTS} joint actions (a non-Gaussian output head is not supported)")
+    if shapes[-1][0] != num_actions:
+        raise ValueError(f"{path}: the actor outputs {shapes[-1][0]} values, expected {num_actions} actions "
+                         f"(a non-Gaussian output head is not supported)")
     normalize = "obs_normalizer._mean" in state
-    actor = LowLevelActor(shapes, normalize)
+    actor = MLPActor(shapes, normalize)
     with torch.no_grad():
         linear = [m for m in actor.mlp if isinstance(m, torch.nn.Linear)]
         for layer, i in zip(linear, indices):
@@ -150,29 +152,43 @@ def _is_torchscript(path: str) -> bool:
         return any("/code/" in name for name in z.namelist())
 
 
-def load_low_level_policy(path: str | os.PathLike, device: str | torch.device = "cpu") -> LowLevelPolicy:
-    """The frozen low level from an rsl_rl checkpoint (model_<it>.pt: actor and its normaliser) or a TorchScript
-    file (rsl_rl's export_policy_to_jit). Fails naming the file when it is missing or was trained on another
-    observation size than the low-level env's 45."""
-    from consjump.training.checkpoints import load_checkpoint
-
+def load_policy(path: str | os.PathLike, obs_dim: int, num_actions: int, role: str,
+                device: str | torch.device = "cpu") -> Callable[[torch.Tensor], torch.Tensor]:
+    """A frozen deterministic actor from an rsl_rl checkpoint (model_<it>.pt: actor and its normaliser) or a
+    TorchScript file (rsl_rl's export_policy_to_jit). Fails naming the file when it is missing, or when it was
+    trained on another observation size or for another number of actions."""
     path = os.fspath(path)
     if not os.path.isfile(path):
-        raise FileNotFoundError(f"low-level checkpoint not found: {path}")
+        raise FileNotFoundError(f"{role} checkpoint not found: {path}")
     if _is_torchscript(path):
         policy = torch.jit.load(path, map_location=device).eval()
         try:
             with torch.no_grad():
-                out = policy(torch.zeros(1, LOW_POLICY_DIM, device=device))
+                out = policy(torch.zeros(1, obs_dim, device=device))
         except RuntimeError as e:
-            raise ValueError(f"{path}: the TorchScript low-level policy does not accept a ({LOW_POLICY_DIM},) "
-                             f"observation: {str(e).splitlines()[0]}") from e
-        if tuple(out.shape) != (1, aliengo.NUM_JOINTS):
-            raise ValueError(f"{path}: the TorchScript low-level policy returns shape {tuple(out.shape)} for one "
-                             f"observation, expected (1, {aliengo.NUM_JOINTS})")
+            raise ValueError(f"{path}: the TorchScript {role} policy does not accept a ({obs_dim},) observation: "
+                             f"{str(e).splitlines()[0]}") from e
+        if tuple(out.shape) != (1, num_actions):
+            raise ValueError(f"{path}: the TorchScript {role} policy returns shape {tuple(out.shape)} for one "
+                             f"observation, expected (1, {num_actions})")
         return policy
-    ckpt = load_checkpoint(path, {"actor": LOW_POLICY_DIM}, map_location="cpu")
-    return _actor_from_state_dict(ckpt["actor_state_dict"], path).to(device)
+    ckpt = load_checkpoint(path, {"actor": obs_dim}, map_location="cpu")
+    return _actor_from_state_dict(ckpt["actor_state_dict"], path, num_actions).to(device)
+
+
+def torch_device(name: str) -> torch.device:
+    """The torch device of a Warp device name ("cpu", "cuda:0"), so policies load where the env runs."""
+    return wp.device_to_torch(resolve_device(name))
+
+
+def load_low_level_policy(path: str | os.PathLike, device: str | torch.device = "cpu") -> LowLevelPolicy:
+    """The frozen low level: observation (N, 45) -> joint actions (N, 12)."""
+    return load_policy(path, LOW_POLICY_DIM, aliengo.NUM_JOINTS, "low-level", device)
+
+
+def load_high_level_policy(path: str | os.PathLike, device: str | torch.device = "cpu"):
+    """A trained gate policy: o_H (N, 38) -> (v_x_cmd, w_z_cmd) (N, 2)."""
+    return load_policy(path, ge.POLICY_DIM, ge.NUM_ACTIONS, "high-level", device)
 
 
 # -- the env ----------------------------------------------------------------------------------------------------
@@ -203,6 +219,8 @@ class GateEnv:
         self._check_low_policy()
         self._shift_armed = False
         self.inner_trace: dict[str, torch.Tensor] = {}
+        self.on_inner_step: Callable[[GateEnv, int], None] | None = None
+        """Called after every low-level step with (env, k): recorders read the simulator state at 50 Hz."""
         with wp.ScopedDevice(self.wp_device):
             self.done.fill_(1.0)
             self._reset_done(sample=True)
@@ -341,7 +359,7 @@ class GateEnv:
         with wp.ScopedDevice(self.wp_device):
             wp.launch(ge.begin_step, n, [self.actions, wp.vec2(a.v_x[0], a.w_z[0]), wp.vec2(a.v_x[1], a.w_z[1]),
                                          self.held, self.limit_excess, self.energy])
-            for _ in range(self.cfg.decimation):
+            for k in range(self.cfg.decimation):
                 wp.launch(ge.hold_command, n, [self.held, self.low.commands, self.low.policy_obs])
                 with torch.no_grad():
                     low_actions = self.low_policy(self.low.obs["policy"])
@@ -352,6 +370,8 @@ class GateEnv:
                     int(e.end_on_miss), self.prev_pos, self.energy, self.ep])
                 if self.cfg.record_inner_trace:
                     inner.append(self._snapshot())
+                if self.on_inner_step is not None:
+                    self.on_inner_step(self, k)
             wp.launch(ge.end_step, n, [
                 s.state_0.joint_q, s.state_0.joint_qd, s.gate, self.actions, self.energy, self.limit_excess,
                 self.reward_weights, self.max_episode_length, int(e.end_on_miss), self.episode_length, self.ep,

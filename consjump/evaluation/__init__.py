@@ -1,0 +1,1 @@
+"""Evaluation of trained policies in simulation: seeded gate-traversal suites with JSON reports and PNG plots."""

@@ -1,0 +1,169 @@
+"""Command-line pieces of the gate task, for consjump.cli to register: `train high`, `eval gate` and `demo`.
+
+Each job is a pair add_<job>_args(parser) / run_<job>(args) -> exit code; errors are ValueError or
+FileNotFoundError with a message naming the bad input (consjump.cli prints them)."""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+
+from consjump.config import apply_overrides
+
+EVAL_ROOT = os.path.join("logs", "eval")
+
+
+def _env_cfg(args, num_envs: int):
+    from consjump.envs.gate_env import GateEnvConfig
+
+    cfg = GateEnvConfig()
+    cfg.low.sim.num_envs, cfg.low.sim.device, cfg.low.sim.seed = num_envs, args.device, args.seed
+    apply_overrides(cfg, args.set)
+    return cfg
+
+
+def _add_set(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
+                   help="gate env config override, e.g. episode.post_passage_s=0.5 or low.randomization.latency=(0,0)")
+
+
+# -- train high ---------------------------------------------------------------------------------------------------
+def add_train_high_args(p: argparse.ArgumentParser) -> None:
+    from consjump.training.high_level import LOG_ROOT
+
+    p.add_argument("--low", required=True, metavar="CHECKPOINT",
+                   help="frozen low level: rsl_rl model_<it>.pt or a TorchScript export")
+    p.add_argument("--num-envs", type=int, default=16)
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--max-iterations", type=int, default=10)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--resume", action="store_true", help="continue from the newest run's last checkpoint")
+    p.add_argument("--load-run", default=None, help="with --resume: the run folder (name under logs/high or path)")
+    p.add_argument("--checkpoint", default=None, help="continue from this checkpoint file")
+    p.add_argument("--run-name", default="")
+    p.add_argument("--log-root", default=LOG_ROOT)
+    p.add_argument("--headless", action="store_true", help="accepted for legged_gym habits; training never renders")
+    _add_set(p)
+    p.add_argument("--runner-set", action="append", default=[], metavar="KEY.SUB=VALUE",
+                   help="rsl_rl runner config override, e.g. algorithm.learning_rate=5e-4")
+
+
+def run_train_high(args) -> int:
+    from consjump.training.high_level import high_runner_cfg, train_high
+    from consjump.training.runs import apply_runner_overrides, latest_checkpoint
+
+    cfg = _env_cfg(args, args.num_envs)
+    resume_from = args.checkpoint
+    if args.resume and resume_from is None:
+        resume_from = latest_checkpoint(args.log_root, args.load_run)
+    runner_cfg = apply_runner_overrides(high_runner_cfg(), args.runner_set)
+    run_dir = train_high(args.low, cfg, runner_cfg, args.max_iterations, log_root=args.log_root,
+                         run_name=args.run_name, resume_from=resume_from)
+    print(f"run folder: {run_dir}")
+    return 0
+
+
+# -- eval gate ----------------------------------------------------------------------------------------------------
+def add_eval_gate_args(p: argparse.ArgumentParser) -> None:
+    from consjump.evaluation.gate_suites import PERCEPTION_MODES, SUITES
+
+    p.add_argument("checkpoint", help="high-level policy: rsl_rl model_<it>.pt or a TorchScript export")
+    p.add_argument("--low", default=None, metavar="CHECKPOINT",
+                   help="the frozen low level (default: low_checkpoint of the run's config.json beside CHECKPOINT, "
+                        "else the shipped checkpoints/low/policy.pt)")
+    p.add_argument("--suite", action="append", choices=SUITES, default=[],
+                   help="suite to run (repeatable; default: all)")
+    p.add_argument("--episodes", type=int, default=100, help="episodes of the random, height and moving suites")
+    p.add_argument("--num-envs", type=int, default=16, help="episodes run in parallel")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--perception", choices=PERCEPTION_MODES, default="ground-truth",
+                   help="gate geometry source; 'camera' is reserved for the perception issue")
+    p.add_argument("--out", default=None, help="report folder (default logs/eval/<date_time>_gate)")
+    _add_set(p)
+
+
+def resolve_low_checkpoint(checkpoint: str, low: str | None) -> str:
+    """--low if given; else the low level the high-level run was trained on; else the shipped one."""
+    import json
+
+    from consjump.demo import DEFAULT_LOW
+
+    if low is not None:
+        return low
+    config = os.path.join(os.path.dirname(os.path.abspath(checkpoint)), "config.json")
+    if os.path.isfile(config):
+        with open(config) as f:
+            recorded = json.load(f).get("low_checkpoint")
+        if recorded:
+            return recorded
+    return str(DEFAULT_LOW)
+
+
+def run_eval_gate(args) -> int:
+    from consjump.envs.gate_env import GateEnv, load_high_level_policy, load_low_level_policy, torch_device
+    from consjump.evaluation.gate_suites import SUITES, evaluate
+
+    if args.perception == "camera":
+        print("consjump eval gate: error: --perception camera is not implemented yet (reserved for the perception "
+              "issue); use the default ground-truth gate geometry")
+        return 2
+    if args.episodes <= 0 or args.num_envs <= 0:
+        raise ValueError(f"--episodes and --num-envs must be positive, got {args.episodes}, {args.num_envs}")
+    suites = args.suite or list(SUITES)
+    device = torch_device(args.device)
+    high = load_high_level_policy(args.checkpoint, device=device)
+    low_path = resolve_low_checkpoint(args.checkpoint, args.low)
+    low = load_low_level_policy(low_path, device=device)
+    cfg = _env_cfg(args, args.num_envs)
+    cfg.record_inner_trace = True
+    env = GateEnv(cfg, low)
+    out = args.out or os.path.join(EVAL_ROOT, datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S") + "_gate")
+    report = evaluate(env, high, suites, args.episodes, args.seed, out, perception=args.perception,
+                      meta={"checkpoint": os.path.abspath(args.checkpoint), "low": os.path.abspath(low_path)})
+    for name, s in report["suites"].items():
+        mean_col = s["mean_collisions"] or 0.0
+        air = s["mean_airborne_time"] or 0.0
+        print(f"{name:8s} success {s['successes']}/{s['episodes']} ({100 * s['success_rate']:.1f}%), "
+              f"collisions/episode {mean_col:.2f}, airborne {air:.2f} s, falls {s['falls']}, misses {s['misses']}, "
+              f"timeouts {s['timeouts']}")
+    print(f"report: {os.path.join(out, 'report.json')}")
+    return 0
+
+
+# -- demo ---------------------------------------------------------------------------------------------------------
+def add_demo_args(p: argparse.ArgumentParser) -> None:
+    from consjump.demo import DEFAULT_HIGH, DEFAULT_LOW
+
+    p.add_argument("--low", default=str(DEFAULT_LOW), help="low-level policy (default: the shipped one)")
+    p.add_argument("--high", default=str(DEFAULT_HIGH), help="high-level policy (default: the shipped one)")
+    p.add_argument("--gates", type=int, default=4, help="random gates, one episode each, run in parallel")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=os.path.join("logs", "demo", "demo.rollout.npz"),
+                   help="rollout file for the viewer")
+
+
+def run_demo(args) -> int:
+    from pathlib import Path
+
+    from consjump.demo import print_rows, require_file, run_demo_episodes
+
+    low = require_file(Path(args.low), "low-level policy", "--low")
+    high = require_file(Path(args.high), "high-level policy", "--high")
+    rows = run_demo_episodes(low, high, gates=args.gates, device=args.device, seed=args.seed, out=args.out)
+    print_rows(rows)
+    print(f"rollout: {args.out}")
+    return 0
+
+
+def add_parsers(subparsers) -> None:
+    """Register `train-high`, `eval-gate` and `demo` on an argparse subparsers object (consjump.cli may instead
+    nest them as `train high` and `eval gate` with the add_*/run_* pairs)."""
+    for name, add, run, help_ in (("train-high", add_train_high_args, run_train_high, "train the gate policy"),
+                                  ("eval-gate", add_eval_gate_args, run_eval_gate, "gate-traversal suites"),
+                                  ("demo", add_demo_args, run_demo, "shipped policies on a few random gates")):
+        p = subparsers.add_parser(name, help=help_)
+        add(p)
+        p.set_defaults(func=run)

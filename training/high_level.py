@@ -1,0 +1,83 @@
+"""Training of the high-level gate policy: plain PPO (rsl_rl 5.5.1, through AtomicOnPolicyRunner for atomic,
+size-checked checkpoints) on GateEnv over a frozen low level. One run folder per run:
+logs/high/<YYYY-mm-dd_HH-MM-SS>_<name>/ with model_<it>.pt, config.json (resolved) and TensorBoard events."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import os
+
+import torch
+
+from consjump.envs.gate_env import GateEnv, GateEnvConfig, load_low_level_policy, torch_device
+from consjump.training.checkpoints import AtomicOnPolicyRunner
+from consjump.training.runs import learn, make_run_dir, write_json_atomic
+
+_MLP = [512, 256, 128]
+LOG_ROOT = os.path.join("logs", "high")
+
+
+def high_runner_cfg() -> dict:
+    """rsl_rl runner config of the high level: the low level's network shape and PPO settings, no AMP. A smaller
+    initial std than the low level's, since the actions are commands in m/s and rad/s, not joint offsets."""
+    return {
+        "num_steps_per_env": 24,
+        "save_interval": 50,
+        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+        "actor": {
+            "class_name": "MLPModel",
+            "hidden_dims": list(_MLP),
+            "activation": "elu",
+            "obs_normalization": True,
+            "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 0.5, "std_type": "scalar"},
+        },
+        "critic": {"class_name": "MLPModel", "hidden_dims": list(_MLP), "activation": "elu",
+                   "obs_normalization": True},
+        "algorithm": {
+            "class_name": "PPO",
+            "learning_rate": 1.0e-3,
+            "schedule": "adaptive",
+            "desired_kl": 0.01,
+            "num_learning_epochs": 5,
+            "num_mini_batches": 4,
+            "gamma": 0.99,
+            "lam": 0.95,
+            "clip_param": 0.2,
+            "entropy_coef": 0.01,
+            "value_loss_coef": 1.0,
+            "use_clipped_value_loss": True,
+            "max_grad_norm": 1.0,
+        },
+        "logger": "tensorboard",
+        "check_for_nan": True,
+    }
+
+
+def train_high(
+    low_checkpoint: str,
+    env_cfg: GateEnvConfig,
+    runner_cfg: dict,
+    max_iterations: int,
+    log_root: str = LOG_ROOT,
+    run_name: str = "",
+    resume_from: str | None = None,
+) -> str:
+    """Train (or resume from a checkpoint into a new run folder); returns the run folder. Ctrl-C saves
+    model_<it>.pt of the iteration reached before it stops."""
+    if max_iterations <= 0:
+        raise ValueError(f"--max-iterations must be positive, got {max_iterations}")
+    if resume_from is not None and not os.path.isfile(resume_from):
+        raise FileNotFoundError(f"checkpoint to resume not found: {resume_from}")
+    device = env_cfg.low.sim.device
+    low_policy = load_low_level_policy(low_checkpoint, device=torch_device(device))
+    torch.manual_seed(env_cfg.low.sim.seed)
+    env = GateEnv(env_cfg, low_policy)
+    run_dir = make_run_dir(log_root, run_name)
+    runner_cfg = copy.deepcopy(runner_cfg)
+    write_json_atomic({"env": dataclasses.asdict(env.cfg), "runner": runner_cfg,
+                       "low_checkpoint": os.path.abspath(low_checkpoint), "resumed_from": resume_from,
+                       "max_iterations": max_iterations}, os.path.join(run_dir, "config.json"))
+    runner = AtomicOnPolicyRunner(env, runner_cfg, log_dir=run_dir, device=str(env.device))
+    learn(runner, run_dir, max_iterations, resume_from)
+    return run_dir
