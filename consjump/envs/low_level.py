@@ -3,6 +3,8 @@ groups `policy` (45), `critic` (48) and `amp` (43), and resets inside the captur
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import torch
 import warp as wp
@@ -170,6 +172,20 @@ class LowLevelEnv:
                 self.last_actions, self.joint_qd_prev, self.episode_sums, self.episode_length, self.init_q,
                 self.init_qd, self.policy_obs, self.critic_obs, self.amp_obs, self.non_finite_count]
 
+    @contextlib.contextmanager
+    def _ordered_after_torch(self):
+        """Run Warp work after the torch work queued so far, and torch work after it: on CUDA, Warp and torch
+        use different streams, and the buffers behind the zero-copy views are shared."""
+        with wp.ScopedDevice(self.wp_device):
+            if not self.wp_device.is_cuda:
+                yield
+                return
+            torch_stream = wp.stream_from_torch(torch.cuda.current_stream(self.device))
+            warp_stream = wp.get_stream(self.wp_device)
+            warp_stream.wait_stream(torch_stream)
+            yield
+            torch_stream.wait_stream(warp_stream)
+
     # -- rsl_rl VecEnv ------------------------------------------------------------------------------------------
     def get_observations(self) -> TensorDict:
         """A copy: rsl_rl keeps observations across steps, and the buffers behind self.obs change in place."""
@@ -179,7 +195,7 @@ class LowLevelEnv:
         if actions.shape != (self.num_envs, self.num_actions):
             raise ValueError(f"actions must have shape ({self.num_envs}, {self.num_actions}), got {tuple(actions.shape)}")
         self.actions_t.copy_(actions)
-        with wp.ScopedDevice(self.wp_device):
+        with self._ordered_after_torch():
             if self._graph is not None:
                 wp.capture_launch(self._graph)
             else:
@@ -232,7 +248,7 @@ class LowLevelEnv:
     def reset_worlds(self, mask: torch.Tensor) -> None:
         """Reset the worlds where mask is True (outside the step), e.g. for evaluation."""
         self.done_t.copy_(mask.to(self.done_t.dtype))
-        with wp.ScopedDevice(self.wp_device):
+        with self._ordered_after_torch():
             self._reset_done()
             self._observe()
             self._sample_next_init()
