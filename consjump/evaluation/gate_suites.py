@@ -175,7 +175,8 @@ def scatter_chart(points: dict[str, tuple[np.ndarray, np.ndarray]], *, title: st
         x0, x1, y0, y1 = allx[ok].min(), allx[ok].max(), ally[ok].min(), ally[ok].max()
     else:
         x0, x1, y0, y1 = 0.0, 1.0, 0.0, 1.0
-    pad_x, pad_y = 0.05 * max(x1 - x0, 1e-3), 0.05 * max(y1 - y0, 1e-3)
+    pad_x = 0.05 * (x1 - x0) if x1 > x0 else 0.5
+    pad_y = 0.05 * (y1 - y0) if y1 > y0 else 0.5
     x0, x1, y0, y1 = x0 - pad_x, x1 + pad_x, y0 - pad_y, y1 + pad_y
 
     def px(xv, yv):
@@ -258,7 +259,7 @@ def evaluate(env: GateEnv, policy, suites: list[str], episodes: int, seed: int, 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     specs = [build_suite(name, env.cfg.low.gate, episodes, seed) for name in suites]
-    env.cfg.record_inner_trace = True
+    env.cfg.record_inner_trace = True  # the trace plots need the 50 Hz states
     rows, traces = [], {}
     for spec in specs:
         suite_rows, suite_traces = run_suite(env, policy, spec)

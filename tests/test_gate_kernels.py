@@ -1,0 +1,344 @@
+"""The gate-task kernels against numpy on staged states (CPU, no simulator): o_H assembly, reward terms and episode
+ends, the held command, passage detection, collision counting, flight and clearance bookkeeping, gate sampling."""
+
+import math
+
+import numpy as np
+import pytest
+import warp as wp
+from reference import random_states, rotate_inv
+
+from consjump.kernels import gate_events as ge
+from consjump.scenes import aliengo
+
+DEV = "cpu"
+DT = 0.02
+
+
+def arr(x, dtype=float):
+    return wp.array(np.ascontiguousarray(x), dtype=dtype, device=DEV)
+
+
+def yaw_angle(d, v):
+    a = np.arctan2(d[:, 1], d[:, 0]) - np.arctan2(v[:, 1], v[:, 0])
+    return np.abs((a + np.pi) % (2 * np.pi) - np.pi)
+
+
+def random_gates(rng, n):
+    l_out = rng.uniform(0.7, 1.0, n)
+    return np.stack([rng.uniform(1.2, 6, n), rng.uniform(-1.8, 1.8, n), rng.uniform(0.5, 0.63, n), l_out,
+                     l_out - 2 * rng.uniform(0.05, 0.12, n), rng.uniform(0.02, 0.1, n)], 1).astype(np.float32)
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(0)
+
+
+def test_high_level_observation_matches_numpy(rng):
+    n = 32
+    q, qd = random_states(rng, n)
+    gate = random_gates(rng, n)
+    last = rng.normal(size=(n, 2)).astype(np.float32)
+    pol = wp.zeros((n, ge.POLICY_DIM), dtype=float, device=DEV)
+    cri = wp.zeros((n, ge.CRITIC_DIM), dtype=float, device=DEV)
+    wp.launch(ge.high_level_observations, n, [arr(q.ravel()), arr(qd.ravel()),
+                                              arr(aliengo.NOMINAL_Q.astype(np.float32)), arr(gate), arr(last),
+                                              pol, cri], device=DEV)
+    quat = q[:, 3:7]
+    rel = gate[:, :3] - q[:, :3]
+    d = rel / np.linalg.norm(rel, axis=1, keepdims=True)
+    ref = np.concatenate([
+        rotate_inv(quat, qd[:, 3:6]), rotate_inv(quat, np.tile([0.0, 0.0, -1.0], (n, 1))), q[:, 7:] - aliengo.NOMINAL_Q,
+        qd[:, 6:], yaw_angle(d, qd[:, :3])[:, None], d, last, gate[:, 3:5]], 1)
+    assert ref.shape[1] == ge.POLICY_DIM == 38
+    np.testing.assert_allclose(pol.numpy(), ref, rtol=1e-4, atol=1e-4)
+    np.testing.assert_allclose(cri.numpy(), np.concatenate([ref, qd[:, :3]], 1), rtol=1e-4, atol=1e-4)
+
+
+def test_staged_pose_facing_the_gate():
+    """Robot level at the origin facing +x, walking straight at a gate 3 m ahead: d_BG = +x, dphi_z = 0; walking
+    sideways (+y) gives dphi_z = 90 deg; standing still falls back to the heading."""
+    q = np.zeros((3, 19), np.float32)
+    q[:, 2] = 0.4
+    q[:, 6] = 1.0
+    q[:, 7:] = aliengo.NOMINAL_Q
+    qd = np.zeros((3, 18), np.float32)
+    qd[0, 0] = 1.0
+    qd[1, 1] = 1.0
+    gate = np.tile([3.0, 0.0, 0.4, 0.9, 0.7, 0.05], (3, 1)).astype(np.float32)
+    pol = wp.zeros((3, ge.POLICY_DIM), dtype=float, device=DEV)
+    cri = wp.zeros((3, ge.CRITIC_DIM), dtype=float, device=DEV)
+    wp.launch(ge.high_level_observations, 3, [arr(q.ravel()), arr(qd.ravel()),
+                                              arr(aliengo.NOMINAL_Q.astype(np.float32)), arr(gate),
+                                              arr(np.zeros((3, 2), np.float32)), pol, cri], device=DEV)
+    o = pol.numpy()
+    np.testing.assert_allclose(o[:, 3:6], [[0, 0, -1]] * 3, atol=1e-6)
+    np.testing.assert_allclose(o[:, 6:18], 0.0, atol=1e-6)
+    np.testing.assert_allclose(o[:, 31:34], [[1, 0, 0]] * 3, atol=1e-6)
+    np.testing.assert_allclose(o[:, 30], [0.0, np.pi / 2, 0.0], atol=1e-5)
+    np.testing.assert_allclose(o[:, 36:38], [[0.9, 0.7]] * 3, atol=1e-6)
+
+
+def test_begin_step_clips_the_command_and_measures_the_excess(rng):
+    n = 64
+    a = rng.uniform(-4, 4, (n, 2)).astype(np.float32)
+    lo, hi = np.array([0.0, -1.57]), np.array([2.4, 1.57])
+    held = wp.zeros((n, 2), dtype=float, device=DEV)
+    excess = wp.zeros(n, dtype=float, device=DEV)
+    energy = arr(np.ones(n, np.float32))
+    wp.launch(ge.begin_step, n, [arr(a), wp.vec2(*lo), wp.vec2(*hi), held, excess, energy], device=DEV)
+    np.testing.assert_allclose(held.numpy(), np.clip(a, lo, hi), rtol=1e-6)
+    ref = np.maximum(0, np.maximum(a - hi, lo - a)).sum(1)
+    np.testing.assert_allclose(excess.numpy(), ref, rtol=1e-5, atol=1e-6)
+    assert (ref > 0).any() and (ref == 0).any()
+    assert (energy.numpy() == 0).all()
+
+
+def test_hold_command_writes_command_and_low_level_observation(rng):
+    n = 4
+    held = rng.normal(size=(n, 2)).astype(np.float32)
+    cmd = arr(rng.normal(size=(n, 3)).astype(np.float32))
+    obs = rng.normal(size=(n, 45)).astype(np.float32)
+    obs_wp = arr(obs)
+    wp.launch(ge.hold_command, n, [arr(held), cmd, obs_wp], device=DEV)
+    expect = np.stack([held[:, 0], np.zeros(n), held[:, 1]], 1)
+    np.testing.assert_allclose(cmd.numpy(), expect)
+    np.testing.assert_allclose(obs_wp.numpy()[:, 42:], expect)
+    np.testing.assert_array_equal(obs_wp.numpy()[:, :42], obs[:, :42])
+
+
+# -- events -----------------------------------------------------------------------------------------------------
+class Events:
+    """Drive inner_step_events with staged base positions, contacts, feet-air flags and falls."""
+
+    def __init__(self, gate, post_passage_s=1.0, end_on_miss=True, start=None):
+        self.n = n = len(gate)
+        self.gate = arr(np.asarray(gate, np.float32))
+        self.post, self.end_on_miss = post_passage_s, int(end_on_miss)
+        self.ep = wp.zeros((n, ge.NUM_EP), dtype=float, device=DEV)
+        self.ep_final = wp.zeros((n, ge.NUM_EP), dtype=float, device=DEV)
+        self.prev = wp.zeros(n, dtype=wp.vec3, device=DEV)
+        self.energy = wp.zeros(n, dtype=float, device=DEV)
+        self.q = np.zeros((n, 19), np.float32)
+        self.q[:, 6] = 1.0
+        self.q[:, :3] = start if start is not None else [0.0, 0.0, 0.4]
+        done = arr(np.ones(n, np.float32))
+        wp.launch(ge.reset_episodes, n, [done, arr(self.q.ravel()), math.nan, self.ep, self.ep_final,
+                                         wp.zeros((n, 4), dtype=float, device=DEV),
+                                         wp.zeros((n, 4), dtype=float, device=DEV),
+                                         wp.zeros(n, dtype=int, device=DEV),
+                                         wp.zeros((n, 2), dtype=float, device=DEV), self.prev,
+                                         wp.zeros(n, dtype=float, device=DEV)], device=DEV)
+
+    def step(self, pos, contact=0, air=0, fall=0, torques=None, qd=None, feet=None):
+        n = self.n
+        self.q[:, :3] = pos
+        qd = np.zeros((n, 18), np.float32) if qd is None else qd
+        torques = np.zeros((n, 12), np.float32) if torques is None else torques
+        feet = np.full((n, 4, 3), 100.0, np.float32) if feet is None else feet
+        wp.launch(ge.inner_step_events, n, [
+            arr(self.q.ravel()), arr(qd.ravel()), arr(torques), arr(np.broadcast_to(fall, n).astype(np.float32)),
+            arr(np.broadcast_to(contact, n).astype(np.int32), int), arr(np.broadcast_to(air, n).astype(np.float32)),
+            arr(feet, wp.vec3), aliengo.FOOT_RADIUS, self.gate, DT, self.post, self.end_on_miss, self.prev,
+            self.energy, self.ep], device=DEV)
+        return self.col
+
+    @property
+    def col(self):
+        e = self.ep.numpy()
+        return {name: e[:, i] for i, name in enumerate(ge.EP_NAMES)}
+
+
+GATE = [2.0, 0.0, 0.55, 0.9, 0.7, 0.05]  # inner square: |y| < 0.35, 0.20 < z < 0.90
+
+
+def test_passage_through_the_inner_square_and_not_over_under_or_beside():
+    # worlds: centre, over the top bar, under the bottom bar, beside, endpoints outside but crossing inside,
+    # walking back through the plane
+    a = np.array([[1.9, 0.0, 0.55], [1.9, 0.0, 0.95], [1.9, 0.0, 0.15], [1.9, 0.6, 0.5], [1.8, 0.0, 0.2],
+                  [2.1, 0.0, 0.55]], np.float32)
+    b = np.array([[2.1, 0.0, 0.55], [2.1, 0.0, 0.95], [2.1, 0.0, 0.15], [2.1, 0.6, 0.5], [2.2, 0.0, 0.9],
+                  [1.9, 0.0, 0.55]], np.float32)
+    ev = Events([GATE] * 6, start=a)
+    c = ev.step(b)
+    np.testing.assert_array_equal(c["passed"], [1, 0, 0, 0, 1, 0])
+    np.testing.assert_array_equal(c["missed"], [0, 1, 1, 1, 0, 0])
+    np.testing.assert_array_equal(c["ended"], [0, 1, 1, 1, 0, 0])  # a miss ends the episode
+    np.testing.assert_allclose(c["crossing_z"][:5], [0.0, 0.4, -0.4, -0.05, 0.0], atol=1e-5)
+    np.testing.assert_allclose(c["crossing_y"][:5], [0.0, 0.0, 0.0, 0.6, 0.0], atol=1e-5)
+    assert math.isnan(c["crossing_y"][5])
+
+
+def test_passage_at_a_crossing_interpolated_between_steps():
+    """x from 1.5 to 2.5 in one step, z from 1.1 to 0.1: outside at both ends, z = 0.6 (inside) at the plane."""
+    ev = Events([GATE, GATE], start=[[1.5, 0.0, 1.1], [1.5, 0.0, 0.0]])
+    c = ev.step(np.array([[2.5, 0.0, 0.1], [3.5, 0.0, 1.2]], np.float32))  # world 1 crosses at z = 0.3: inside
+    np.testing.assert_array_equal(c["passed"], [1, 1])
+    np.testing.assert_allclose(c["crossing_z"], [0.05, -0.25], atol=1e-5)
+
+
+def test_episode_ends_post_passage_time_after_passage():
+    ev = Events([GATE], post_passage_s=0.1, start=[[1.95, 0.0, 0.55]])
+    x = 1.95
+    ended_at = None
+    for k in range(12):
+        x += 0.1
+        c = ev.step([[x, 0.0, 0.55]])
+        if c["ended"][0] and ended_at is None:
+            ended_at = k
+    assert c["passed"][0] == 1
+    assert ended_at == 5  # passage at step 0, then 5 steps of 0.02 s
+    assert c["time"][0] == pytest.approx(6 * DT)  # the clock stops once the episode ended
+
+
+def test_miss_does_not_end_the_episode_when_configured():
+    ev = Events([GATE], end_on_miss=False, start=[[1.9, 0.6, 0.5]])
+    c = ev.step([[2.1, 0.6, 0.5]])
+    assert c["missed"][0] == 1 and c["ended"][0] == 0
+
+
+def test_collision_onsets_and_contact_time_on_staged_contacts():
+    contacts = np.array([[0, 3, 2, 0, 0, 1, 0, 1, 1, 1], [0] * 10, [5] * 10])
+    ev = Events([GATE] * 3)
+    for k in range(contacts.shape[1]):
+        c = ev.step([[0.0, 0.0, 0.4]] * 3, contact=contacts[:, k])
+    np.testing.assert_array_equal(c["collisions"], [3, 0, 1])
+    np.testing.assert_allclose(c["contact_time"], [6 * DT, 0.0, 10 * DT], rtol=1e-5)
+
+
+def test_fall_ends_the_episode_and_freezes_its_statistics():
+    ev = Events([GATE])
+    ev.step([[0.5, 0.0, 0.4]], contact=1)
+    c = ev.step([[0.6, 0.0, 0.4]], fall=1)
+    assert c["fell"][0] == 1 and c["ended"][0] == 1
+    c = ev.step([[2.5, 0.0, 0.5]], contact=0)
+    c = ev.step([[2.6, 0.0, 0.5]], contact=1)
+    assert c["collisions"][0] == 1 and c["passed"][0] == 0 and c["time"][0] == pytest.approx(DT)
+
+
+def test_flight_take_off_distance_and_peak_speed():
+    air = [0, 1, 1, 1, 0, 1, 1, 1, 1, 1]
+    xs = 1.0 + 0.1 * np.arange(1, 11)  # crosses x = 2 at the last step, in the second flight
+    ev = Events([GATE], start=[[1.0, 0.0, 0.55]])
+    for k, x in enumerate(xs):
+        qd = np.zeros((1, 18), np.float32)
+        qd[0, :2] = [3.0 if k == 4 else 1.0, 4.0 if k == 4 else 0.0]
+        c = ev.step([[x, 0.0, 0.55]], air=air[k], qd=qd)
+    assert c["passed"][0] == 1
+    np.testing.assert_allclose(c["airborne_time"], 5 * DT, rtol=1e-5)
+    np.testing.assert_allclose(c["take_off_distance"], 2.0 - 1.5, atol=1e-5)  # flight began after x = 1.5
+    np.testing.assert_allclose(c["peak_speed"], 5.0, rtol=1e-6)
+
+
+def test_energy_sums_squared_mechanical_power(rng):
+    ev = Events([GATE] * 4)
+    ref = np.zeros(4)
+    for _ in range(5):
+        tau = rng.normal(size=(4, 12)).astype(np.float32) * 10
+        qd = rng.normal(size=(4, 18)).astype(np.float32)
+        ev.step([[0.0, 0.0, 0.4]] * 4, torques=tau, qd=qd)
+        ref += (tau * qd[:, 6:]).sum(1) ** 2
+    np.testing.assert_allclose(ev.energy.numpy(), ref, rtol=1e-4)
+
+
+def test_min_clearance_of_base_and_feet_to_the_bars():
+    feet = np.full((2, 4, 3), 100.0, np.float32)
+    feet[1, 2] = [2.0, 0.0, 0.55 - 0.35 + 0.05]  # 5 cm above the bottom bar's top face
+    ev = Events([GATE] * 2)
+    c = ev.step([[2.0, 0.0, 0.55], [2.0, 0.0, 0.55]], feet=feet)
+    np.testing.assert_allclose(c["min_clearance"], [0.35, 0.05 - aliengo.FOOT_RADIUS], atol=1e-5)
+
+
+# -- rewards and episode ends -------------------------------------------------------------------------------------
+def test_rewards_and_episode_ends_match_numpy(rng):
+    n = 48
+    q, qd = random_states(rng, n)
+    gate = random_gates(rng, n)
+    actions = rng.uniform(-3, 3, (n, 2)).astype(np.float32)
+    energy = rng.uniform(0, 1e4, n).astype(np.float32)
+    excess = rng.uniform(0, 1, n).astype(np.float32)
+    ep = np.zeros((n, ge.NUM_EP), np.float32)
+    flags = rng.integers(0, 2, (n, 3))
+    ep[:, ge.PASSED], ep[:, ge.FELL], ep[:, ge.MISSED] = flags.T
+    ep[:, ge.ENDED] = np.maximum(flags[:, 1], rng.integers(0, 2, n))
+    length = rng.integers(0, 80, n).astype(np.int32)
+    weights = np.array([w for _, w in ge.REWARD_TERMS], np.float32)
+    out = {k: wp.zeros(n, dtype=float, device=DEV) for k in ("reward", "terminated", "truncated", "done")}
+    terms = wp.zeros((n, 4), dtype=float, device=DEV)
+    sums = arr(np.ones((n, 4), np.float32))
+    last = wp.zeros((n, 2), dtype=float, device=DEV)
+    ep_wp, len_wp = arr(ep), arr(length, int)
+    wp.launch(ge.end_step, n, [arr(q.ravel()), arr(qd.ravel()), arr(gate), arr(actions), arr(energy), arr(excess),
+                               arr(weights), 80, 1, len_wp, ep_wp, last, terms, out["reward"], sums,
+                               out["terminated"], out["truncated"], out["done"]], device=DEV)
+    rel = gate[:, :3] - q[:, :3]
+    d = rel / np.linalg.norm(rel, axis=1, keepdims=True)
+    d[flags[:, 0] == 1] = [1.0, 0.0, 0.0]
+    v = qd[:, :3]
+    raw = np.stack([(v * d).sum(1), yaw_angle(d, v), energy, excess], 1)
+    np.testing.assert_allclose(terms.numpy(), raw * weights, rtol=1e-4, atol=1e-4)
+    np.testing.assert_allclose(out["reward"].numpy(), (raw * weights).sum(1), rtol=1e-4, atol=1e-3)
+    np.testing.assert_allclose(sums.numpy(), 1 + raw * weights, rtol=1e-4, atol=1e-3)
+    np.testing.assert_array_equal(last.numpy(), actions)
+    np.testing.assert_array_equal(len_wp.numpy(), length + 1)
+    term = (flags[:, 1] == 1) | (flags[:, 2] == 1)
+    trunc = ~term & ((ep[:, ge.ENDED] == 1) | (length + 1 >= 80))
+    np.testing.assert_array_equal(out["terminated"].numpy(), term)
+    np.testing.assert_array_equal(out["truncated"].numpy(), trunc)
+    np.testing.assert_array_equal(out["done"].numpy(), term | trunc)
+    timeout = ep_wp.numpy()[:, ge.TIMEOUT]
+    np.testing.assert_array_equal(timeout, trunc & (ep[:, ge.ENDED] == 0))
+
+
+def test_centre_tracking_on_a_staged_approach():
+    """1 m/s straight at a gate 2 m ahead, level and facing it: tracking 2.2 * 1, no yaw penalty."""
+    q = np.zeros((1, 19), np.float32)
+    q[0, 2], q[0, 6] = 0.55, 1.0
+    qd = np.zeros((1, 18), np.float32)
+    qd[0, 0] = 1.0
+    gate = np.array([[2.0, 0.0, 0.55, 0.9, 0.7, 0.05]], np.float32)
+    terms = wp.zeros((1, 4), dtype=float, device=DEV)
+    scratch = [wp.zeros(1, dtype=float, device=DEV) for _ in range(4)]
+    wp.launch(ge.end_step, 1, [arr(q.ravel()), arr(qd.ravel()), arr(gate), arr(np.array([[1.0, 0.0]], np.float32)),
+                               arr(np.zeros(1, np.float32)), arr(np.zeros(1, np.float32)),
+                               arr(np.array([w for _, w in ge.REWARD_TERMS], np.float32)), 80, 1,
+                               wp.zeros(1, dtype=int, device=DEV), wp.zeros((1, ge.NUM_EP), dtype=float, device=DEV),
+                               wp.zeros((1, 2), dtype=float, device=DEV), terms, scratch[0],
+                               wp.zeros((1, 4), dtype=float, device=DEV), *scratch[1:]], device=DEV)
+    np.testing.assert_allclose(terms.numpy()[0], [2.2, 0.0, 0.0, 0.0], atol=1e-6)
+
+
+def test_gate_sampling_stays_in_the_spec_ranges():
+    n = 2000
+    done = np.zeros(n, np.float32)
+    done[::2] = 1.0
+    out = wp.zeros((n, 6), dtype=float, device=DEV)
+    rng_state = wp.zeros(n, dtype=wp.uint32, device=DEV)
+    from consjump.kernels.resets import seed_rng
+
+    wp.launch(seed_rng, n, [3, rng_state], device=DEV)
+    wp.launch(ge.sample_gates, n, [arr(done), rng_state, wp.vec3(1.2, -1.8, 0.5), wp.vec3(6.0, 1.8, 0.63),
+                                   wp.vec2(0.7, 1.0), wp.vec2(0.05, 0.12), wp.vec2(0.02, 0.1), out], device=DEV)
+    g = out.numpy()
+    assert (g[1::2] == 0).all()
+    g = g[::2]
+    for col, (lo, hi) in zip(g[:, [0, 1, 2, 3, 5]].T, [(1.2, 6.0), (-1.8, 1.8), (0.5, 0.63), (0.7, 1.0), (0.02, 0.1)]):
+        assert col.min() >= lo and col.max() <= hi and col.max() - col.min() > 0.9 * (hi - lo)
+    bar = (g[:, 3] - g[:, 4]) / 2
+    assert bar.min() >= 0.05 - 1e-6 and bar.max() <= 0.12 + 1e-6
+
+
+def test_gate_shift_triggers_once_within_the_distance():
+    n = 3
+    q = np.zeros((n, 19), np.float32)
+    q[:, 0] = [0.9, 1.1, 2.0]
+    gate = np.tile([2.0, 0.0, 0.55, 0.9, 0.7, 0.05], (n, 1)).astype(np.float32)
+    pending = arr(np.array([1.0, 1.0, 0.0], np.float32))
+    out = wp.zeros((n, 6), dtype=float, device=DEV)
+    mask = wp.zeros(n, dtype=float, device=DEV)
+    wp.launch(ge.trigger_gate_shift, n, [arr(q.ravel()), arr(gate), arr(np.ones(n, np.float32)),
+                                         arr(np.full(n, 0.4, np.float32)), pending, out, mask], device=DEV)
+    np.testing.assert_array_equal(mask.numpy(), [0, 1, 0])
+    np.testing.assert_array_equal(pending.numpy(), [1, 0, 0])
+    np.testing.assert_allclose(out.numpy()[1], [2.0, 0.4, 0.55, 0.9, 0.7, 0.05], rtol=1e-6)
