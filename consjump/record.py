@@ -18,7 +18,6 @@ from consjump.rollout import (EVENTS, ModelDescription, PolicyGroup, Rollout, Ro
                               sim_step_arrays)
 
 ActionSource = Callable[[object], torch.Tensor]
-BUILTIN_POLICIES = ("zero", "random")
 
 
 def zero_policy(num_actions: int) -> ActionSource:
@@ -98,12 +97,12 @@ def _step_record(rec: RolloutRecorder, env, prev_base: np.ndarray | None) -> np.
 def record_low_level(env, sources: Mapping[str, ActionSource], steps: int, *,
                      source_labels: Mapping[str, str] | None = None, info: dict | None = None) -> Rollout:
     """Step `env` `steps` times with each source driving an equal, contiguous group of worlds; the rollout holds
-    the initial state plus one entry per step (steps + 1 entries)."""
+    the initial state plus one entry per step (steps + 1 entries; steps = 0 gives a snapshot of the scene)."""
     n = env.num_envs
     if not sources or n % len(sources):
         raise ValueError(f"{n} worlds cannot be split evenly among {len(sources)} policies")
-    if steps <= 0:
-        raise ValueError(f"steps must be positive, got {steps}")
+    if steps < 0:
+        raise ValueError(f"steps must not be negative, got {steps}")
     per = n // len(sources)
     groups = [PolicyGroup(name, range(i * per, (i + 1) * per), (source_labels or {}).get(name, name))
               for i, name in enumerate(sources)]
@@ -117,20 +116,6 @@ def record_low_level(env, sources: Mapping[str, ActionSource], steps: int, *,
         obs, _, _, _ = env.step(actions.to(env.device, torch.float32))
         base = _step_record(rec, env, base)
     return rec.finish()
-
-
-def add_record_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("checkpoints", nargs="*", help="rsl_rl checkpoints (model_<it>.pt), one world group each")
-    p.add_argument("--policy", action="append", choices=BUILTIN_POLICIES, default=[],
-                   help="built-in policy (repeatable): zero = nominal pose, random = uniform actions")
-    p.add_argument("--num-worlds", type=int, default=4, help="worlds per policy")
-    p.add_argument("--seconds", type=float, default=5.0)
-    p.add_argument("--gate", action="store_true", help="a random gate per world, from the config's ranges")
-    p.add_argument("--out", required=True, help="rollout file to write (.npz)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--activation", default="elu", help="activation of the checkpoints' actor MLP")
-    p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE", help="config override")
 
 
 def run_record(args: argparse.Namespace) -> int:

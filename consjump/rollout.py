@@ -268,9 +268,10 @@ def load_rollout(path: str | Path) -> Rollout:
     if not path.is_file():
         raise FileNotFoundError(f"rollout file not found: {path}")
     try:
-        with np.load(path, allow_pickle=False) as z:
-            if not isinstance(z, np.lib.npyio.NpzFile):
-                raise RolloutError(f"{path}: not a ConsJump rollout (a bare .npy array, expected an .npz archive)")
+        z = np.load(path, allow_pickle=False)
+        if not isinstance(z, np.lib.npyio.NpzFile):
+            raise RolloutError(f"{path}: not a ConsJump rollout (a bare .npy array, expected an .npz archive)")
+        with z:
             if META_KEY not in z.files:
                 raise RolloutError(f"{path}: not a ConsJump rollout (an .npz archive without {META_KEY!r} metadata)")
             arrays = {k: z[k] for k in z.files}
