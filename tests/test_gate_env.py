@@ -1,0 +1,306 @@
+"""GateEnv over the simulator on CPU (2 worlds, untrained low level): the 5:1 stepping with the held command, o_H
+from the simulated state, resets with given gates, policy loading, a 2-iteration training run with resume, the
+CLI pieces, and bad input."""
+
+import argparse
+import json
+import os
+
+import numpy as np
+import pytest
+import torch
+from fakes import one_torch_thread  # noqa: F401 (autouse fixture)
+from reference import rotate_inv
+from tensordict import TensorDict
+
+from consjump import gate_cli
+from consjump.envs.gate_env import (GateEnv, GateEnvConfig, load_high_level_policy, load_low_level_policy,
+                                    untrained_low_level_policy)
+from consjump.kernels import gate_events as ge
+from consjump.scenes import aliengo
+from consjump.training.high_level import high_runner_cfg, train_high
+from rsl_rl.models import MLPModel
+
+GATES = torch.tensor([[2.0, 0.3, 0.55, 0.9, 0.7, 0.05], [4.0, -1.0, 0.6, 0.8, 0.6, 0.03]])
+
+
+class SpyPolicy:
+    """The untrained low-level actor, recording every observation it is called with."""
+
+    def __init__(self):
+        self.actor = untrained_low_level_policy(seed=1)
+        self.calls: list[torch.Tensor] = []
+
+    def __call__(self, obs):
+        self.calls.append(obs.clone())
+        return 0.3 * self.actor(obs)
+
+
+def small_cfg(num_envs=2) -> GateEnvConfig:
+    cfg = GateEnvConfig()
+    cfg.low.sim.num_envs = num_envs
+    cfg.record_inner_trace = True
+    return cfg
+
+
+def rsl_rl_actor(obs_dim: int, num_actions: int, seed: int = 0) -> MLPModel:
+    torch.manual_seed(seed)
+    obs = TensorDict({"policy": torch.zeros(2, obs_dim)}, batch_size=[2])
+    model = MLPModel(obs, {"actor": ["policy"]}, "actor", num_actions, [512, 256, 128], "elu", True,
+                     {"class_name": "GaussianDistribution", "init_std": 1.0, "std_type": "scalar"})
+    with torch.no_grad():  # non-trivial normaliser statistics, so loading them is tested
+        model.obs_normalizer._mean.uniform_(-1, 1)
+        model.obs_normalizer._std.uniform_(0.5, 2.0)
+    return model
+
+
+@pytest.fixture(scope="module")
+def low_ckpt(tmp_path_factory):
+    path = tmp_path_factory.mktemp("low") / "model_0.pt"
+    torch.save({"actor_state_dict": rsl_rl_actor(45, 12).state_dict(), "iter": 0}, path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def spy_env():
+    spy = SpyPolicy()
+    env = GateEnv(small_cfg(), spy)
+    return env, spy
+
+
+def test_low_level_called_five_times_per_step_with_the_held_command(spy_env):
+    env, spy = spy_env
+    env.reset_with_gates(GATES)
+    actions = torch.tensor([[[1.0, 0.5], [3.0, -2.0]], [[-0.5, 0.2], [0.4, 1.0]]])
+    for a in actions:
+        spy.calls.clear()
+        env.step(a)
+        assert len(spy.calls) == 5
+        held = torch.stack([a[:, 0].clamp(0.0, 2.4), torch.zeros(2), a[:, 1].clamp(-1.57, 1.57)], 1)
+        for obs in spy.calls:
+            assert obs.shape == (2, 45)
+            torch.testing.assert_close(obs[:, 42:45], held)
+        torch.testing.assert_close(env.low.commands_t, held)
+        assert env.inner_trace["base_pos"].shape == (5, 2, 3)
+
+
+def test_action_limit_penalty_uses_the_raw_action(spy_env):
+    env, _ = spy_env
+    env.reset_with_gates(GATES)
+    env.step(torch.tensor([[3.0, 0.0], [1.0, -2.0]]))
+    limits = env.terms_t[:, ge.REWARD_NAMES.index("action_limits")]
+    torch.testing.assert_close(limits, torch.tensor([-8.0 * 0.6, -8.0 * 0.43]), rtol=1e-4, atol=1e-4)
+
+
+def test_observation_from_the_simulated_state(spy_env):
+    env, _ = spy_env
+    obs = env.reset_with_gates(GATES)
+    torch.testing.assert_close(env.gate_t, GATES)
+    np.testing.assert_allclose(obs["policy"][:, 31:34].numpy(), [[1, 0, 0]] * 2, atol=0.5)  # gate ahead
+    a = torch.tensor([[1.2, 0.3], [0.8, -0.4]])
+    obs, rew, done, extras = env.step(a)
+    q = env.sim.state_0.joint_q.numpy().reshape(2, 19)
+    qd = env.sim.state_0.joint_qd.numpy().reshape(2, 18)
+    g = GATES.numpy()
+    rel = g[:, :3] - q[:, :3]
+    d = rel / np.linalg.norm(rel, axis=1, keepdims=True)
+    ref = np.concatenate([rotate_inv(q[:, 3:7], qd[:, 3:6]), rotate_inv(q[:, 3:7], np.tile([0, 0, -1.0], (2, 1))),
+                          q[:, 7:] - aliengo.NOMINAL_Q, qd[:, 6:]], 1)
+    o = obs["policy"].numpy()
+    np.testing.assert_allclose(o[:, :30], ref, rtol=1e-4, atol=1e-4)
+    np.testing.assert_allclose(o[:, 31:34], d, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(o[:, 34:36], a.numpy())
+    np.testing.assert_allclose(o[:, 36:38], g[:, 3:5])
+    np.testing.assert_allclose(obs["critic"][:, 38:].numpy(), qd[:, :3], rtol=1e-5, atol=1e-5)
+    assert extras["time_outs"].shape == (2,) and extras["stats"].shape == (2, len(env.stat_names))
+
+
+def test_episode_ends_at_the_time_limit_with_time_outs_and_stats(spy_env):
+    env, spy = spy_env
+    env.low_policy = lambda obs: torch.zeros(obs.shape[0], 12)  # stands under PD: only the time limit ends it
+    try:
+        env.reset_with_gates(GATES)
+        dones = 0
+        for _ in range(env.max_episode_length):
+            obs, rew, done, extras = env.step(torch.zeros(2, 2))
+            dones += int(done.sum())
+            assert torch.isfinite(rew).all() and torch.isfinite(obs["policy"]).all()
+    finally:
+        env.low_policy = spy
+    assert done.all() and dones == 2
+    stats = {name: extras["stats"][:, i] for i, name in enumerate(env.stat_names)}
+    assert (stats["passed"] == 0).all() and (stats["fell"] == 0).all() and (stats["timeout"] == 1).all()
+    torch.testing.assert_close(stats["time"], torch.full((2,), env.cfg.episode.episode_length_s), atol=1e-3, rtol=0)
+    torch.testing.assert_close(extras["time_outs"], stats["timeout"])
+    assert set(extras["log"]) >= {"/gate/success", "/gate/collisions", "/reward/centre_tracking"}
+    assert (env.episode_length_buf == 0).all()
+    assert not torch.equal(env.gate_t, GATES)  # new random gates after the reset
+
+
+def test_moving_gate_shifts_once_when_the_robot_is_near(spy_env):
+    env, _ = spy_env
+    env.reset_with_gates(GATES)
+    env.set_gate_shift(torch.tensor([10.0, 0.0]), torch.tensor([0.5, 0.5]))
+    env.step(torch.zeros(2, 2))
+    torch.testing.assert_close(env.gate_t[:, 1], torch.tensor([0.8, -1.0]))
+    env.step(torch.zeros(2, 2))
+    torch.testing.assert_close(env.gate_t[:, 1], torch.tensor([0.8, -1.0]))
+
+
+def test_reset_with_gates_rejects_bad_gates(spy_env):
+    env, _ = spy_env
+    with pytest.raises(ValueError, match="shape"):
+        env.reset_with_gates(GATES[:1])
+    bad = GATES.clone()
+    bad[0, 4] = 1.0
+    with pytest.raises(ValueError, match="l_in < l_out"):
+        env.reset_with_gates(bad)
+
+
+# -- loading ------------------------------------------------------------------------------------------------------
+def test_rsl_rl_checkpoint_loads_as_the_deterministic_actor(low_ckpt):
+    model = rsl_rl_actor(45, 12)
+    policy = load_low_level_policy(low_ckpt)
+    x = torch.randn(5, 45)
+    with torch.no_grad():
+        torch.testing.assert_close(policy(x), model(TensorDict({"policy": x}, batch_size=[5])))
+
+
+def test_torchscript_export_loads(tmp_path):
+    model = rsl_rl_actor(45, 12, seed=3)
+    path = tmp_path / "policy.pt"
+    torch.jit.script(model.as_jit()).save(str(path))
+    policy = load_low_level_policy(path)
+    x = torch.randn(3, 45)
+    with torch.no_grad():
+        torch.testing.assert_close(policy(x), model(TensorDict({"policy": x}, batch_size=[3])))
+    with pytest.raises(ValueError, match="does not accept a \\(38,\\) observation"):
+        load_high_level_policy(path)
+
+
+def test_missing_low_level_checkpoint(tmp_path):
+    with pytest.raises(FileNotFoundError, match="low-level checkpoint not found: .*nope.pt"):
+        load_low_level_policy(tmp_path / "nope.pt")
+
+
+def test_low_level_observation_size_mismatch(tmp_path):
+    path = tmp_path / "wrong.pt"
+    torch.save({"actor_state_dict": rsl_rl_actor(48, 12).state_dict()}, path)
+    with pytest.raises(ValueError, match="wrong.pt: 'actor' observation size mismatch: checkpoint has 48, "
+                                         "the env gives 45"):
+        load_low_level_policy(path)
+
+
+def test_wrong_number_of_actions(tmp_path):
+    path = tmp_path / "two.pt"
+    torch.save({"actor_state_dict": rsl_rl_actor(45, 2).state_dict()}, path)
+    with pytest.raises(ValueError, match="two.pt: the actor outputs 2 values, expected 12"):
+        load_low_level_policy(path)
+
+
+def test_bad_config_fails_before_building():
+    cfg = small_cfg()
+    cfg.decimation = 0
+    with pytest.raises(ValueError, match="decimation must be positive"):
+        GateEnv(cfg, untrained_low_level_policy())
+    cfg = small_cfg()
+    cfg.rewards.weights["speed"] = 1.0
+    with pytest.raises(ValueError, match="unknown terms \\['speed'\\]"):
+        GateEnv(cfg, untrained_low_level_policy())
+
+
+# -- training and CLI ---------------------------------------------------------------------------------------------
+def tiny_runner_cfg() -> dict:
+    cfg = high_runner_cfg()
+    cfg["num_steps_per_env"] = 4
+    cfg["algorithm"]["num_mini_batches"] = 1
+    cfg["algorithm"]["num_learning_epochs"] = 1
+    return cfg
+
+
+def _parser():
+    p = argparse.ArgumentParser()
+    gate_cli.add_parsers(p.add_subparsers(dest="command"))
+    return p
+
+
+def test_two_iteration_training_writes_and_resumes(low_ckpt, tmp_path):
+    cfg = small_cfg()
+    cfg.record_inner_trace = False
+    run = train_high(str(low_ckpt), cfg, tiny_runner_cfg(), 2, log_root=str(tmp_path), run_name="t")
+    assert os.path.basename(run).endswith("_t")
+    ckpt = torch.load(os.path.join(run, "model_1.pt"), weights_only=True)
+    assert ckpt["iter"] == 1 and ckpt["actor_state_dict"]["mlp.0.weight"].shape == (512, ge.POLICY_DIM)
+    assert ckpt["critic_state_dict"]["mlp.0.weight"].shape == (512, ge.CRITIC_DIM)
+    config = json.load(open(os.path.join(run, "config.json")))
+    assert config["env"]["low"]["gate"]["enabled"] and config["env"]["decimation"] == 5
+    assert any(f.startswith("events.out.tfevents") for f in os.listdir(run))
+    policy = load_high_level_policy(os.path.join(run, "model_1.pt"))
+    assert policy(torch.zeros(3, ge.POLICY_DIM)).shape == (3, 2)
+    # resume through the CLI: the newest run under the log root, one more iteration
+    args = _parser().parse_args(["train-high", "--low", str(low_ckpt), "--num-envs", "2", "--max-iterations", "1",
+                                 "--resume", "--log-root", str(tmp_path), "--run-name", "r",
+                                 "--runner-set", "num_steps_per_env=4", "--runner-set", "algorithm.num_mini_batches=1"])
+    assert args.func(args) == 0
+    resumed = [d for d in os.listdir(tmp_path) if d.endswith("_r")]
+    assert len(resumed) == 1
+    ckpt2 = torch.load(tmp_path / resumed[0] / "model_2.pt", weights_only=True)
+    assert ckpt2["iter"] == 2
+    assert json.load(open(tmp_path / resumed[0] / "config.json"))["resumed_from"].endswith("model_1.pt")
+
+
+def test_cli_train_high_with_missing_low_checkpoint(tmp_path):
+    args = _parser().parse_args(["train-high", "--low", str(tmp_path / "missing.pt"), "--log-root", str(tmp_path)])
+    with pytest.raises(FileNotFoundError, match="missing.pt"):
+        args.func(args)
+    assert not os.listdir(tmp_path)  # no run folder for a run that never started
+
+
+def test_cli_eval_camera_perception_is_reserved(capsys, tmp_path):
+    args = _parser().parse_args(["eval-gate", str(tmp_path / "x.pt"), "--perception", "camera"])
+    assert args.func(args) == 2
+    assert "not implemented yet" in capsys.readouterr().out
+
+
+def test_cli_demo_names_the_missing_shipped_policy(tmp_path, low_ckpt):
+    args = _parser().parse_args(["demo", "--low", str(low_ckpt), "--high", str(tmp_path / "high.pt")])
+    with pytest.raises(FileNotFoundError, match="high-level policy not found: .*high.pt"):
+        args.func(args)
+
+
+# -- evaluation ---------------------------------------------------------------------------------------------------
+def test_suites_are_seeded_and_shaped_as_specified():
+    from consjump.config import GateConfig
+    from consjump.evaluation.gate_suites import build_suite
+
+    g = GateConfig()
+    lateral = build_suite("lateral", g, 5, 0)
+    np.testing.assert_allclose(lateral.gates[:, 1], np.repeat(1.4 - 0.4 * np.arange(8), 2), atol=1e-6)
+    random_a, random_b = build_suite("random", g, 50, 7), build_suite("random", g, 50, 7)
+    np.testing.assert_array_equal(random_a.gates, random_b.gates)
+    assert not np.array_equal(random_a.gates, build_suite("random", g, 50, 8).gates)
+    height = build_suite("height", g, 6, 0)
+    np.testing.assert_allclose(height.gates[[0, -1], 2], g.z, atol=1e-6)
+    moving = build_suite("moving", g, 40, 0)
+    assert ((np.abs(moving.shift_y) >= 0.3) & (np.abs(moving.shift_y) <= 0.6)).all()
+    np.testing.assert_allclose(moving.trigger_distance, 0.5 * moving.gates[:, 0], rtol=1e-6)
+    with pytest.raises(ValueError, match="unknown suite 'stairs'"):
+        build_suite("stairs", g, 5, 0)
+
+
+def test_evaluate_writes_report_and_plots(spy_env, tmp_path):
+    from consjump.evaluation.gate_suites import evaluate
+
+    env, _ = spy_env
+    report = evaluate(env, lambda obs: torch.tensor([[1.0, 0.0]]).expand(obs.shape[0], 2), ["random", "height"], 2,
+                      seed=0, out_dir=tmp_path)
+    assert set(report["suites"]) == {"random", "height"} and len(report["episodes"]) == 4
+    saved = json.load(open(tmp_path / "report.json"))
+    assert saved["suites"]["random"]["episodes"] == 2
+    for row in saved["episodes"]:
+        assert set(row) >= {"success", "collisions", "contact_time", "take_off_distance", "airborne_time",
+                            "peak_speed", "min_clearance"}
+    assert "height_take_off_distance.png" in report["plots"]
+    assert all((tmp_path / name).is_file() for name in report["plots"])
+    with pytest.raises(NotImplementedError, match="reserved for the perception issue"):
+        evaluate(env, None, ["random"], 1, seed=0, out_dir=tmp_path, perception="camera")
