@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import os
+import sys
 
 from consjump.config import apply_overrides
 
@@ -107,7 +108,7 @@ def run_eval_gate(args) -> int:
 
     if args.perception == "camera":
         print("consjump eval gate: error: --perception camera is not implemented yet (reserved for the perception "
-              "issue); use the default ground-truth gate geometry")
+              "issue); use the default ground-truth gate geometry", file=sys.stderr)
         return 2
     if args.episodes <= 0 or args.num_envs <= 0:
         raise ValueError(f"--episodes and --num-envs must be positive, got {args.episodes}, {args.num_envs}")

@@ -259,7 +259,7 @@ def test_cli_train_high_with_missing_low_checkpoint(tmp_path):
 def test_cli_eval_camera_perception_is_reserved(capsys, tmp_path):
     args = _parser().parse_args(["eval-gate", str(tmp_path / "x.pt"), "--perception", "camera"])
     assert args.func(args) == 2
-    assert "not implemented yet" in capsys.readouterr().out
+    assert "not implemented yet" in capsys.readouterr().err
 
 
 def test_cli_demo_names_the_missing_shipped_policy(tmp_path, low_ckpt):
