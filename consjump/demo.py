@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from consjump.envs.gate_env import (GateEnv, GateEnvConfig, load_high_level_policy, load_low_level_policy,
-                                    torch_device)
+from consjump.envs.gate_env import GateEnv, GateEnvConfig, load_high_level_policy, torch_device
 from consjump.evaluation.gate_suites import build_suite
 from consjump.kernels import gate_events as ge
+from consjump.policy import load_low_level_policy
 from consjump.rollout import EVENTS, ModelDescription, PolicyGroup, RolloutRecorder, sim_step_arrays
 
 REPO = Path(__file__).resolve().parent.parent

@@ -14,9 +14,9 @@ from reference import rotate_inv
 from tensordict import TensorDict
 
 from consjump import gate_cli
-from consjump.envs.gate_env import (GateEnv, GateEnvConfig, load_high_level_policy, load_low_level_policy,
-                                    untrained_low_level_policy)
+from consjump.envs.gate_env import GateEnv, GateEnvConfig, load_high_level_policy
 from consjump.kernels import gate_events as ge
+from consjump.policy import load_low_level_policy, untrained_low_level_policy
 from consjump.scenes import aliengo
 from consjump.training.high_level import high_runner_cfg, train_high
 from rsl_rl.models import MLPModel

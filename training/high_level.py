@@ -10,7 +10,8 @@ import os
 
 import torch
 
-from consjump.envs.gate_env import GateEnv, GateEnvConfig, load_low_level_policy, torch_device
+from consjump.envs.gate_env import GateEnv, GateEnvConfig, torch_device
+from consjump.policy import load_low_level_policy
 from consjump.training.checkpoints import AtomicOnPolicyRunner
 from consjump.training.runs import learn, make_run_dir, write_json_atomic
 

@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import copy
 import math
-import os
-import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -20,13 +18,9 @@ from consjump.envs.low_level import LowLevelEnv
 from consjump.envs.sim import resolve_device
 from consjump.kernels import gate_events as ge
 from consjump.kernels.frames import COORDS_PER_WORLD, DOFS_PER_WORLD
-from consjump.kernels.observations import POLICY_DIM as LOW_POLICY_DIM
 from consjump.kernels.resets import seed_rng
+from consjump.policy import LowLevelPolicy, load_policy
 from consjump.scenes import aliengo
-from consjump.training.checkpoints import load_checkpoint
-
-LowLevelPolicy = Callable[[torch.Tensor], torch.Tensor]
-"""Frozen low-level actor: policy observation (N, 45) -> joint actions (N, 12)."""
 
 STAT_NAMES = ge.EP_NAMES[: ge.NUM_STATS]
 
@@ -89,101 +83,10 @@ class GateEnvConfig:
         low.termination.episode_length_s = self.episode.episode_length_s + 1.0
 
 
-# -- frozen actors ------------------------------------------------------------------------------------------------
-class MLPActor(torch.nn.Module):
-    """Deterministic rsl_rl MLP actor (observation normaliser + MLP, ELU), rebuilt from its state dict."""
-
-    def __init__(self, layer_shapes: list[tuple[int, int]], normalize: bool, eps: float = 1.0e-2):
-        super().__init__()
-        layers: list[torch.nn.Module] = []
-        for i, (out_dim, in_dim) in enumerate(layer_shapes):
-            layers.append(torch.nn.Linear(in_dim, out_dim))
-            if i < len(layer_shapes) - 1:
-                layers.append(torch.nn.ELU())
-        self.mlp = torch.nn.Sequential(*layers)
-        in_dim = layer_shapes[0][1]
-        self.normalize = normalize
-        self.eps = eps
-        self.register_buffer("mean", torch.zeros(1, in_dim))
-        self.register_buffer("std", torch.ones(1, in_dim))
-
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        if self.normalize:
-            obs = (obs - self.mean) / (self.std + self.eps)
-        return self.mlp(obs)
-
-
-def untrained_low_level_policy(seed: int = 0, device: str | torch.device = "cpu",
-                               hidden_dims: tuple[int, ...] = (512, 256, 128)) -> MLPActor:
-    """A randomly initialised actor of the shipped architecture, for tests and CPU smoke runs."""
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(seed)
-        dims = [LOW_POLICY_DIM, *hidden_dims, aliengo.NUM_JOINTS]
-        actor = MLPActor([(dims[i + 1], dims[i]) for i in range(len(dims) - 1)], normalize=False)
-    return actor.to(device).eval()
-
-
-def _actor_from_state_dict(state: dict, path: str, num_actions: int) -> MLPActor:
-    indices = sorted(int(k.split(".")[1]) for k in state if k.startswith("mlp.") and k.endswith(".weight"))
-    if not indices:
-        raise ValueError(f"{path}: actor_state_dict has no 'mlp.<i>.weight' entries: not an rsl_rl MLP actor")
-    shapes = [tuple(state[f"mlp.{i}.weight"].shape) for i in indices]
-    if shapes[-1][0] != num_actions:
-        raise ValueError(f"{path}: the actor outputs {shapes[-1][0]} values, expected {num_actions} actions "
-                         f"(a non-Gaussian output head is not supported)")
-    normalize = "obs_normalizer._mean" in state
-    actor = MLPActor(shapes, normalize)
-    with torch.no_grad():
-        linear = [m for m in actor.mlp if isinstance(m, torch.nn.Linear)]
-        for layer, i in zip(linear, indices):
-            layer.weight.copy_(state[f"mlp.{i}.weight"])
-            layer.bias.copy_(state[f"mlp.{i}.bias"])
-        if normalize:
-            actor.mean.copy_(state["obs_normalizer._mean"].reshape(1, -1))
-            actor.std.copy_(state["obs_normalizer._std"].reshape(1, -1))
-    return actor.eval()
-
-
-def _is_torchscript(path: str) -> bool:
-    """TorchScript archives hold compiled code (<name>/code/...); rsl_rl checkpoints are pickled dicts."""
-    if not zipfile.is_zipfile(path):
-        return False
-    with zipfile.ZipFile(path) as z:
-        return any("/code/" in name for name in z.namelist())
-
-
-def load_policy(path: str | os.PathLike, obs_dim: int, num_actions: int, role: str,
-                device: str | torch.device = "cpu") -> Callable[[torch.Tensor], torch.Tensor]:
-    """A frozen deterministic actor from an rsl_rl checkpoint (model_<it>.pt: actor and its normaliser) or a
-    TorchScript file (rsl_rl's export_policy_to_jit). Fails naming the file when it is missing, or when it was
-    trained on another observation size or for another number of actions."""
-    path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise FileNotFoundError(f"{role} checkpoint not found: {path}")
-    if _is_torchscript(path):
-        policy = torch.jit.load(path, map_location=device).eval()
-        try:
-            with torch.no_grad():
-                out = policy(torch.zeros(1, obs_dim, device=device))
-        except RuntimeError as e:
-            raise ValueError(f"{path}: the TorchScript {role} policy does not accept a ({obs_dim},) observation: "
-                             f"{str(e).splitlines()[0]}") from e
-        if tuple(out.shape) != (1, num_actions):
-            raise ValueError(f"{path}: the TorchScript {role} policy returns shape {tuple(out.shape)} for one "
-                             f"observation, expected (1, {num_actions})")
-        return policy
-    ckpt = load_checkpoint(path, {"actor": obs_dim}, map_location="cpu")
-    return _actor_from_state_dict(ckpt["actor_state_dict"], path, num_actions).to(device)
-
-
+# -- policies at the boundary ----------------------------------------------------------------------------------
 def torch_device(name: str) -> torch.device:
     """The torch device of a Warp device name ("cpu", "cuda:0"), so policies load where the env runs."""
     return wp.device_to_torch(resolve_device(name))
-
-
-def load_low_level_policy(path: str | os.PathLike, device: str | torch.device = "cpu") -> LowLevelPolicy:
-    """The frozen low level: observation (N, 45) -> joint actions (N, 12)."""
-    return load_policy(path, LOW_POLICY_DIM, aliengo.NUM_JOINTS, "low-level", device)
 
 
 def load_high_level_policy(path: str | os.PathLike, device: str | torch.device = "cpu"):
