@@ -129,8 +129,3 @@ def load_policy(path: str | os.PathLike, obs_dim: int, num_actions: int, role: s
 def load_low_level_policy(path: str | os.PathLike, device: str | torch.device = "cpu") -> LowLevelPolicy:
     """The frozen low level: observation (N, 45) -> joint actions (N, 12), from a checkpoint or TorchScript."""
     return load_policy(path, LOW_POLICY_DIM, aliengo.NUM_JOINTS, "low-level", device)
-
-
-def load_low_level_actor(path: str | os.PathLike, device: str | torch.device = "cpu") -> MLPActor:
-    """The low-level actor of an rsl_rl checkpoint as a module (what export traces)."""
-    return load_actor(path, LOW_POLICY_DIM, aliengo.NUM_JOINTS, "low-level", device)

@@ -1,0 +1,171 @@
+"""`consjump export low`: the low-level actor as TorchScript (`policy.pt`) and ONNX (`policy.onnx`), observation
+normaliser inside, plus `policy.json`, the contract a deployment needs (joint order, action mapping, gains, rate,
+observation layout and units). Both exports are reloaded and checked against the torch actor before they count."""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from consjump.config import LowLevelEnvConfig
+from consjump.kernels.observations import POLICY_DIM
+from consjump.perception.image_io import write_json
+from consjump.policy import MLPActor, actor_from_state_dict, is_torchscript
+from consjump.scenes import aliengo
+from consjump.training.checkpoints import load_checkpoint
+
+CONTRACT_FORMAT = "consjump-low-level-policy/1"
+ONNX_OPSET = 18
+TOLERANCE = 1.0e-5
+"""Largest |export - torch| allowed on the verification batch."""
+
+OBSERVATION_LAYOUT = [
+    ("base_ang_vel", 3, "rad/s", "base angular velocity (x, y, z), base frame"),
+    ("projected_gravity", 3, "1", "unit gravity direction in the base frame; (0, 0, -1) when level"),
+    ("joint_pos_offset", 12, "rad", "q - q_nominal, joint order below"),
+    ("joint_vel", 12, "rad/s", "joint velocities, joint order below"),
+    ("last_action", 12, "1", "the previous output of this policy (raw, unscaled)"),
+    ("command", 3, "m/s, m/s, rad/s", "v_x, v_y (base frame, horizontal), w_z (yaw rate)"),
+]
+"""consjump.kernels.observations' policy observation, in order; sizes sum to POLICY_DIM."""
+
+
+def _atomic_path(path: Path, write) -> None:
+    """write(tmp_path) beside path, then os.replace: readers never see a half-written export."""
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.chmod(tmp, 0o644)  # mkstemp's 0600 would keep deployment copies private to this user
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _run_onnx(path: Path, obs: np.ndarray) -> np.ndarray:
+    """Outputs of the ONNX file: onnxruntime when installed, else onnx's reference evaluator (pure numpy)."""
+    try:
+        import onnxruntime
+    except ImportError:
+        from onnx.reference import ReferenceEvaluator
+
+        return ReferenceEvaluator(str(path)).run(None, {"obs": obs})[0]
+    session = onnxruntime.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    return session.run(None, {"obs": obs})[0]
+
+
+def export_torchscript(actor: MLPActor, path: Path) -> None:
+    _atomic_path(path, lambda tmp: torch.jit.script(actor).save(tmp))
+
+
+def export_onnx(actor: MLPActor, path: Path) -> None:
+    """Dynamo export with a dynamic batch axis, weights inside the one file."""
+    example = torch.zeros(2, actor.obs_dim)
+    program = torch.onnx.export(actor, (example,), input_names=["obs"], output_names=["actions"],
+                                opset_version=ONNX_OPSET, dynamic_shapes={"obs": {0: torch.export.Dim("batch")}},
+                                dynamo=True, verbose=False)
+    _atomic_path(path, lambda tmp: program.save(tmp, external_data=False))
+
+
+def verify_exports(actor: MLPActor, torchscript: Path, onnx_path: Path, samples: int = 256, seed: int = 0) -> dict:
+    """Max |difference| of both exports from the actor on random observations (and batch size 1); raises when
+    the ONNX graph fails onnx.checker or a difference exceeds TOLERANCE."""
+    import onnx
+
+    onnx.checker.check_model(onnx.load(str(onnx_path)), full_check=True)
+    gen = torch.Generator().manual_seed(seed)
+    obs = torch.randn(samples, actor.obs_dim, generator=gen) * 2.0
+    with torch.no_grad():
+        expected = actor.cpu()(obs)
+        scripted = torch.jit.load(str(torchscript), map_location="cpu")
+        diffs = {
+            "torchscript": float((scripted(obs) - expected).abs().max()),
+            "onnx": float(np.abs(_run_onnx(onnx_path, obs.numpy()) - expected.numpy()).max()),
+            "onnx_batch_1": float(np.abs(_run_onnx(onnx_path, obs[:1].numpy()) - expected[:1].numpy()).max()),
+        }
+    bad = {k: v for k, v in diffs.items() if not v <= TOLERANCE}
+    if bad:
+        raise RuntimeError(f"exported policy differs from the torch actor by more than {TOLERANCE}: {bad}")
+    return {"samples": samples, "tolerance": TOLERANCE, "max_abs_diff": diffs}
+
+
+def _training_config(checkpoint: Path) -> tuple[LowLevelEnvConfig, str]:
+    """The env config of the run (config.json beside the checkpoint, written by `consjump train low`), else the
+    defaults; the contract must state the gains and scale the policy was trained with."""
+    cfg = LowLevelEnvConfig()
+    run_config = checkpoint.parent / "config.json"
+    if not run_config.is_file():
+        return cfg, "defaults (no config.json beside the checkpoint)"
+    with open(run_config) as f:
+        env = json.load(f).get("env", {})
+    for section in ("sim", "actuator", "commands", "randomization"):
+        for key, value in env.get(section, {}).items():
+            target = getattr(cfg, section)
+            if hasattr(target, key):
+                setattr(target, key, tuple(value) if isinstance(value, list) else value)
+    return cfg, str(run_config.resolve())
+
+
+def contract(checkpoint: Path, iteration: int | None, files: dict[str, str], verification: dict) -> dict:
+    """The deployment contract of an exported low-level policy (see the module docstring)."""
+    cfg, source = _training_config(checkpoint)
+    act, joints = cfg.actuator, aliengo.JOINT_NAMES
+    layout, start = [], 0
+    for name, size, units, meaning in OBSERVATION_LAYOUT:
+        layout.append({"name": name, "start": start, "stop": start + size, "units": units, "meaning": meaning})
+        start += size
+    if start != POLICY_DIM:
+        raise RuntimeError(f"OBSERVATION_LAYOUT covers {start} values, the policy observation has {POLICY_DIM}")
+    return {
+        "format": CONTRACT_FORMAT,
+        "checkpoint": {"path": str(checkpoint.resolve()), "sha256": hashlib.sha256(checkpoint.read_bytes()).hexdigest(),
+                       "iteration": iteration},
+        "training_config": source,
+        "files": files,
+        "input": {"name": "obs", "shape": ["batch", POLICY_DIM], "dtype": "float32", "normalised_inside": True},
+        "output": {"name": "actions", "shape": ["batch", aliengo.NUM_JOINTS], "dtype": "float32",
+                   "clipped": False},
+        "joint_order": list(joints),
+        "foot_order": list(aliengo.FOOT_NAMES),
+        "action": {"target": "q_target = q_nominal + action_scale * action (rad), per joint in joint_order",
+                   "action_scale": act.action_scale},
+        "nominal_q": dict(zip(joints, aliengo.NOMINAL_Q.tolist())),
+        "pd": {"kp": act.kp, "kd": act.kd, "law": "tau = kp (q_target - q) - kd qd, clipped to torque_limit",
+               "units": "Nm/rad, Nm s/rad"},
+        "torque_limit": dict(zip(joints, aliengo.TORQUE_LIMITS.tolist())),
+        "control_rate_hz": 1.0 / cfg.sim.control_dt,
+        "observation": layout,
+        "command_ranges": {"v_x": list(cfg.commands.v_x), "v_y": list(cfg.commands.v_y),
+                           "w_z": list(cfg.commands.w_z)},
+        "trained_with_randomization": dataclasses.asdict(cfg.randomization),
+        "verification": verification,
+    }
+
+
+def export_low(checkpoint: str | os.PathLike, out_dir: str | os.PathLike, name: str = "policy") -> dict:
+    """Write <name>.pt, <name>.onnx and <name>.json into out_dir; returns the contract."""
+    checkpoint, out_dir = Path(checkpoint), Path(out_dir)
+    if not checkpoint.is_file():
+        raise FileNotFoundError(f"low-level checkpoint not found: {checkpoint}")
+    if is_torchscript(checkpoint):
+        raise ValueError(f"{checkpoint} is already a TorchScript export; export needs the rsl_rl checkpoint "
+                         f"(model_<it>.pt)")
+    ckpt = load_checkpoint(checkpoint, {"actor": POLICY_DIM}, map_location="cpu")
+    actor = actor_from_state_dict(ckpt["actor_state_dict"], str(checkpoint), aliengo.NUM_JOINTS)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = {"torchscript": f"{name}.pt", "onnx": f"{name}.onnx"}
+    export_torchscript(actor, out_dir / files["torchscript"])
+    export_onnx(actor, out_dir / files["onnx"])
+    verification = verify_exports(actor, out_dir / files["torchscript"], out_dir / files["onnx"])
+    result = contract(checkpoint, ckpt.get("iter"), files, verification)
+    write_json(out_dir / f"{name}.json", result)
+    return result
