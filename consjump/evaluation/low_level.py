@@ -45,9 +45,12 @@ PAIRS = {
 _POLICY_ANG_VEL_Z = 2
 _POLICY_COMMAND = slice(42, 45)
 _CRITIC_LIN_VEL_XY = slice(45, 47)
+V_X_GRID = (0.0, 2.4, 0.2)  # m/s: start, stop (included), step; the issue's bins
+W_Z_GRID = (-1.5, 1.5, 0.5)  # rad/s
 
 
-def _grid(start: float, stop: float, step: float) -> tuple[float, ...]:
+def command_grid(start: float, stop: float, step: float) -> tuple[float, ...]:
+    """start, start + step, ... up to stop (included), rounded so 0.2-steps print as 0.2, not 0.6000000000000001."""
     if step <= 0 or stop < start:
         raise ValueError(f"command grid needs step > 0 and stop >= start, got {start}:{stop}:{step}")
     return tuple(float(v) for v in np.round(np.arange(start, stop + 0.5 * step, step), 6))
@@ -57,8 +60,8 @@ def _grid(start: float, stop: float, step: float) -> tuple[float, ...]:
 class LowEvalSuite:
     """Command grid and episode timing. World w is bin w // trials; bins run v_x-major (then w_z)."""
 
-    v_x: tuple[float, ...] = _grid(0.0, 2.4, 0.2)
-    w_z: tuple[float, ...] = _grid(-1.5, 1.5, 0.5)
+    v_x: tuple[float, ...] = command_grid(*V_X_GRID)
+    w_z: tuple[float, ...] = command_grid(*W_Z_GRID)
     trials: int = 2
     episode_s: float = 20.0
     skip_s: float = 2.0  # transient after the start, left out of every metric
