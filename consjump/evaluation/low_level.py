@@ -4,7 +4,9 @@ One world per (command bin, trial), all in one batched env: v_x over a grid, w_z
 one episode of `episode_s` with its command held fixed. Every step records base-frame velocities and foot contacts;
 all metrics are computed afterwards from these traces on (T, N, ...) tensors:
 
-- tracking error: mean |v - v_cmd| over the steady part (after `skip_s`) of each episode, before any fall;
+- tracking error: mean |v - v_cmd| over the steady part (after `skip_s`) of each episode, before any fall; per
+  bin the mean over its trials, in the summary the mean over bins (a bin whose trials all fell before `skip_s`
+  has no samples: counted in `bins_without_samples`, and the fall criterion catches it);
 - fall rate: share of episodes that terminated (fall contact, tilt, non-finite state) before `episode_s`;
 - gait, over the same steady samples: duty factor per foot (share of steps in stance), pair agreement (share of
   steps on which two feet share their contact state) of the lateral pairs FL-RL / FR-RR (pace index), the diagonal
@@ -195,7 +197,7 @@ def tracking_errors(velocity: torch.Tensor, commands: torch.Tensor, mask: torch.
 def longest_run(flags: torch.Tensor) -> torch.Tensor:
     """(N,) length of the longest run of consecutive True steps in flags (T >= 1, N), without a loop over time:
     at each step the run so far is the distance to the latest False."""
-    t = torch.arange(flags.shape[0]).unsqueeze(1).expand_as(flags)
+    t = torch.arange(flags.shape[0], device=flags.device).unsqueeze(1).expand_as(flags)
     last_false = torch.where(flags, -1, t).cummax(0).values
     return torch.where(flags, t - last_false, 0).amax(0)
 
@@ -241,7 +243,7 @@ def summarise(trace: Trace, suite: LowEvalSuite) -> dict:
     by_bin = {k: _group_mean(v, n_bins) for k, v in world_values.items()}
     by_speed = {k: _group_mean(v, n_vx) for k, v in world_values.items()}
     flight_max = torch.nan_to_num(gait["longest_flight_s"].reshape(n_vx, -1), nan=-math.inf).amax(1)
-    fall_bin = fell.reshape(n_bins, -1).mean(1)
+    falls_bin = trace.fell.reshape(n_bins, -1).sum(1)
 
     def row(values: dict, i: int) -> dict:
         out = {}
@@ -250,8 +252,8 @@ def summarise(trace: Trace, suite: LowEvalSuite) -> dict:
         return out
 
     bin_cmd = trace.commands[:: suite.trials]
-    bins = [{"v_x": _num(bin_cmd[b, 0]), "w_z": _num(bin_cmd[b, 2]), "falls": int(trace.fell[b * suite.trials:
-             (b + 1) * suite.trials].sum()), "fall_rate": _num(fall_bin[b]), **row(by_bin, b)} for b in range(n_bins)]
+    bins = [{"v_x": _num(bin_cmd[b, 0]), "w_z": _num(bin_cmd[b, 2]), "falls": int(falls_bin[b]),
+             "fall_rate": int(falls_bin[b]) / suite.trials, **row(by_bin, b)} for b in range(n_bins)]
     speeds = [{"v_x": suite.v_x[i], "episodes": len(suite.w_z) * suite.trials, **row(by_speed, i),
                "longest_flight_max_s": _num(flight_max[i])} for i in range(n_vx)]
     steady_vx = trace.velocity[..., 0][mask]
@@ -260,6 +262,7 @@ def summarise(trace: Trace, suite: LowEvalSuite) -> dict:
         "mean_abs_vx_error": _num(torch.nanmean(by_bin["abs_vx_error"])),
         "mean_abs_vy_error": _num(torch.nanmean(by_bin["abs_vy_error"])),
         "mean_abs_wz_error": _num(torch.nanmean(by_bin["abs_wz_error"])),
+        "bins_without_samples": int(by_bin["abs_vx_error"].isnan().sum()),  # every trial fell before skip_s
         "max_forward_speed": _num(torch.nan_to_num(by_bin["mean_v_x"], nan=-math.inf).max()),
         "peak_forward_speed": _num(steady_vx.max()) if steady_vx.numel() else None,
     }
