@@ -83,13 +83,12 @@ def _step_record(rec: RolloutRecorder, env, prev_base: np.ndarray | None) -> np.
     base = arrays["joint_q"][:, :3]
     done = env.done_t.cpu().numpy() > 0.5
     fall = env.terminated_t.cpu().numpy() > 0.5
-    events = np.zeros(env.num_envs, np.uint8)
-    events |= np.where(done, EVENTS["reset"], 0).astype(np.uint8)
-    events |= np.where(fall, EVENTS["fall"], 0).astype(np.uint8)
-    events |= np.where(done & ~fall, EVENTS["timeout"], 0).astype(np.uint8)
-    events |= np.where(env.sim.gate_contact_points.numpy() > 0, EVENTS["gate_collision"], 0).astype(np.uint8)
+    passage = np.zeros_like(done)
     if prev_base is not None and "gate" in arrays:
-        events |= np.where(gate_passages(prev_base, base, arrays["gate"]) & ~done, EVENTS["passage"], 0).astype(np.uint8)
+        passage = gate_passages(prev_base, base, arrays["gate"]) & ~done
+    flags = {"reset": done, "fall": fall, "timeout": done & ~fall, "passage": passage,
+             "gate_collision": env.sim.gate_contact_points.numpy() > 0}
+    events = np.bitwise_or.reduce([np.where(m, EVENTS[k], 0).astype(np.uint8) for k, m in flags.items()])
     rec.record_step(**arrays, command=env.commands_t, reward_terms=env.terms_t, events=events)
     return base
 

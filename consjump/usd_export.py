@@ -98,13 +98,18 @@ def _add_gate(stage, path: str, bars: np.ndarray) -> None:
             write(Usd.TimeCode(k), k)
 
 
+def check_usd_path(out: str | Path) -> Path:
+    out = Path(out)
+    if out.suffix not in USD_SUFFIXES:
+        raise ValueError(f"{out}: USD output must end in {', '.join(USD_SUFFIXES)}")
+    return out
+
+
 def export_usd(rollout: Rollout, out: str | Path, spacing: float = 3.0) -> Path:
     """Write the stage atomically (a temporary file with the same suffix, then rename)."""
     from pxr import Gf, Sdf, Usd, UsdGeom
 
-    out = Path(out)
-    if out.suffix not in USD_SUFFIXES:
-        raise ValueError(f"{out}: USD output must end in {', '.join(USD_SUFFIXES)}")
+    out = check_usd_path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=out.suffix)
     os.close(fd)
@@ -191,14 +196,16 @@ def scene_rollout(cfg, seed: int) -> Rollout:
 def run_export(args: argparse.Namespace) -> int:
     from consjump.config import LowLevelEnvConfig, apply_overrides
 
-    if args.scene is not None:
-        if len(args.inputs) != 1:
-            raise ValueError("export-usd --scene takes one output path")
-        cfg = load_config_json(args.scene) if args.scene else LowLevelEnvConfig()
+    if args.scene:
+        if len(args.inputs) not in (1, 2):
+            raise ValueError("export-usd --scene takes [CONFIG.json] OUT.usd[a|c]")
+        *config, out = args.inputs
+        check_usd_path(out)
+        cfg = load_config_json(config[0]) if config else LowLevelEnvConfig()
         cfg.sim.num_envs, cfg.sim.seed = args.num_worlds, args.seed
         cfg.gate.enabled = cfg.gate.enabled or args.gate
         apply_overrides(cfg, args.set)
-        rollout, out = scene_rollout(cfg, args.seed), args.inputs[0]
+        rollout = scene_rollout(cfg, args.seed)
     else:
         if len(args.inputs) != 2:
             raise ValueError("export-usd takes ROLLOUT OUT.usd[a|c]")

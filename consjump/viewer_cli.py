@@ -48,10 +48,10 @@ def add_view_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def add_export_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("inputs", nargs="+", metavar="ROLLOUT OUT.usd[a|c]",
-                   help="a rollout file and the output, or with --scene only the output")
-    p.add_argument("--scene", nargs="?", const="", default=None, metavar="CONFIG.json",
-                   help="export the config's scene at reset instead of a rollout (optional JSON config)")
+    p.add_argument("inputs", nargs="+", metavar="PATH",
+                   help="ROLLOUT OUT.usd[a|c], or with --scene: [CONFIG.json] OUT.usd[a|c]")
+    p.add_argument("--scene", action="store_true",
+                   help="export the config's scene at reset (defaults, or a JSON {section: {field: value}} config)")
     p.add_argument("--num-worlds", type=int, default=4, help="with --scene")
     p.add_argument("--gate", action="store_true", help="with --scene: a random gate per world")
     p.add_argument("--seed", type=int, default=0)

@@ -229,3 +229,13 @@ def test_record_cli_writes_a_loadable_rollout(tmp_path, capsys):
         a = parser.parse_args(bad)
         with pytest.raises((ValueError, FileNotFoundError), match=match):
             a.func(a)
+
+
+def test_events_passage_through_the_opening_only(recording):
+    prev = np.array([[0.9, 0.0, 0.5], [0.9, 0.0, 0.9], [0.5, 0.0, 0.5]])
+    cur = prev + [0.2, 0.0, 0.0]
+    gate = np.tile([1.0, 0.0, 0.5, 0.8, 0.6, 0.05], (3, 1))
+    assert ro.gate_passages(prev, cur, gate).tolist() == [True, False, False]  # through, over the top, short
+    events = recording[0]["events"]
+    assert not (events & ~np.uint8(sum(ro.EVENTS.values()))).any()
+    assert not (events[:, 0] & ro.EVENTS["fall"]).any()  # the zero policy stands

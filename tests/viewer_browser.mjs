@@ -12,7 +12,7 @@ const { chromium } = require(coreDir);
 const context = await chromium.launchPersistentContext(userDataDir, {
   executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
   headless: true,
-  viewport: { width: 1000, height: 700 },
+  viewport: { width: 1100, height: 600 },
   args: ["--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"],
 });
@@ -24,11 +24,11 @@ async function run(cmd, arg, rest) {
   if (cmd === "goto") {
     await page.goto(arg, { waitUntil: "load", timeout: 30000 });
     await page.waitForSelector("canvas", { timeout: 30000 });
-    await page.waitForTimeout(2500);  // scene messages and first frames
+    await page.waitForTimeout(1500);  // scene messages and first frames
     return { title: await page.title(), canvases: await page.locator("canvas").count(), pageErrors };
   }
   if (cmd === "shot") {
-    await page.waitForTimeout(1500);
+    await page.waitForTimeout(800);
     await page.screenshot({ path: arg });
     return { path: arg };
   }
@@ -45,14 +45,16 @@ const rl = readline.createInterface({ input: process.stdin });
 console.log(JSON.stringify({ ok: true, ready: true }));
 for await (const line of rl) {
   const [cmd, arg, rest] = line.trim().split(" ");
-  if (cmd === "quit") {
-    console.log(JSON.stringify({ ok: true }));
-    break;
-  }
+  if (cmd === "quit") break;
   try {
     console.log(JSON.stringify({ ok: true, ...(await run(cmd, arg, rest)) }));
   } catch (e) {
     console.log(JSON.stringify({ ok: false, error: String(e) }));
   }
 }
-await context.close();
+// A page still rendering in software GL can stall a graceful close: give it 5 s, then exit (playwright kills
+// the browser it launched when node exits).
+await page.goto("about:blank").catch(() => {});
+await Promise.race([context.close(), new Promise((resolve) => setTimeout(resolve, 5000))]);
+console.log(JSON.stringify({ ok: true, closed: true }));
+process.exit(0);

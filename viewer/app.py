@@ -32,9 +32,10 @@ class Viewer:
     def __init__(self, paths: list[str | Path], host: str = "127.0.0.1", port: int | None = None,
                  spacing: float = 3.0, gui: bool = True):
         rollouts = [load_rollout(p) for p in paths]
-        labels = [Path(p).name.removesuffix(".npz").removesuffix(".rollout") for p in paths]
+        stems = [Path(p).name.removesuffix(".npz").removesuffix(".rollout") for p in paths]
+        labels = [s if stems.count(s) == 1 else f"{s}#{stems[:i].count(s) + 1}" for i, s in enumerate(stems)]
         self.server = viser.ViserServer(host=host, port=port or free_port(host), verbose=False)
-        self.server.gui.configure_theme(show_share_button=False, control_width="large")
+        self.server.gui.configure_theme(show_share_button=False)
         self.server.scene.set_up_direction("+z")
         self.scene = RolloutScene(self.server, rollouts, labels, spacing=spacing)
         target = self.scene.base_position(0)

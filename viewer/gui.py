@@ -149,10 +149,8 @@ class ViewerGui:
             return
         target = self.scene.base_position(self.selected)
         for client in self.server.get_clients().values():
-            with client.atomic():
-                offset = client.camera.position - client.camera.look_at
-                client.camera.look_at = target
-                client.camera.position = target + offset
+            # a position change translates look_at along with it, keeping the view direction
+            client.camera.position = client.camera.position + (target - client.camera.look_at)
 
     def _playback(self) -> None:
         """Advance the slider at the control rate times the speed while `play` is on."""

@@ -109,7 +109,8 @@ class RolloutScene:
         if len(pts) < 2:
             pts = np.zeros((2, 3), np.float32)
         segments = np.stack([pts[:-1], pts[1:]], axis=1)
-        return self.server.scene.add_line_segments(name, segments, colors=color, thickness=2.0, thickness_units="screen")
+        return self.server.scene.add_line_segments(name, segments, colors=color, thickness=2.0,
+                                                   thickness_units="screen")
 
     def _add_static(self, rollout: Rollout) -> None:
         """Ground grid sized to the lanes (an infinite plane is drawn as a large finite grid)."""
