@@ -239,3 +239,26 @@ def test_events_passage_through_the_opening_only(recording):
     events = recording[0]["events"]
     assert not (events & ~np.uint8(sum(ro.EVENTS.values()))).any()
     assert not (events[:, 0] & ro.EVENTS["fall"]).any()  # the zero policy stands
+
+
+def test_checkpoint_policy_rebuilds_the_actor(tmp_path):
+    import torch
+    from tensordict import TensorDict
+
+    from consjump.record import checkpoint_policy
+
+    torch.manual_seed(0)
+    sd = {"mlp.0.weight": torch.randn(8, 45), "mlp.0.bias": torch.randn(8), "mlp.2.weight": torch.randn(12, 8),
+          "mlp.2.bias": torch.randn(12), "obs_normalizer._mean": torch.randn(1, 45),
+          "obs_normalizer._std": torch.rand(1, 45) + 0.5}
+    path = tmp_path / "model_1.pt"
+    torch.save({"actor_state_dict": sd}, path)
+    act = checkpoint_policy(path, 12, 45)
+    obs = TensorDict({"policy": torch.randn(3, 45)}, batch_size=[3])
+    x = (obs["policy"] - sd["obs_normalizer._mean"]) / (sd["obs_normalizer._std"] + 1e-2)
+    expected = torch.nn.functional.elu(x @ sd["mlp.0.weight"].T + sd["mlp.0.bias"]) @ sd["mlp.2.weight"].T
+    torch.testing.assert_close(act(obs), expected + sd["mlp.2.bias"])
+    with pytest.raises(ValueError, match="model_1.pt.*observation size mismatch"):
+        checkpoint_policy(path, 12, 48)
+    with pytest.raises(ValueError, match="outputs 12 values, the env takes 6"):
+        checkpoint_policy(path, 6, 45)
