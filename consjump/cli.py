@@ -44,6 +44,10 @@ def _cmd_bench(args) -> int:
     apply_overrides(cfg, args.set)
     cfg.validate()
     result = run_bench(cfg, args.steps)
+    if args.out:
+        from consjump.training.runs import write_json_atomic
+
+        write_json_atomic(result, args.out)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -72,23 +76,43 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--gate", action="store_true", help="include the gate frame in every world")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE", help="config override")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--out", help="also write the JSON result to this file")
     p.set_defaults(func=_cmd_bench)
 
+    from consjump import gate_cli, low_cli, viewer_cli
     from consjump.motions.cli import add_parser as add_motions_parser
     from consjump.perception.cli import add_detect_parser, add_eval_parser
     from consjump.training.low_level import add_train_low_args, run_train_low
 
+    def task(group, name: str, help: str, add_args, run) -> None:
+        p = group.add_parser(name, help=help)
+        add_args(p)
+        p.set_defaults(func=run)
+
     train = sub.add_parser("train", help="train a policy").add_subparsers(dest="task", required=True)
-    p = train.add_parser("low", help="the AMP skill policy (velocity tracking with motion style)")
-    add_train_low_args(p)
-    p.set_defaults(func=run_train_low)
+    task(train, "low", "the AMP skill policy (velocity tracking with motion style)", add_train_low_args,
+         run_train_low)
+    task(train, "high", "the gate policy over a frozen low level", gate_cli.add_train_high_args,
+         gate_cli.run_train_high)
 
     evaluate = sub.add_parser("eval", help="evaluate a policy or the detector").add_subparsers(dest="task",
                                                                                              required=True)
+    task(evaluate, "low", "command tracking, falls and gait statistics of a low-level checkpoint",
+         low_cli.add_eval_low_args, low_cli.run_eval_low)
+    task(evaluate, "gate", "gate suites (random, lateral, height, moving) of a high-level checkpoint",
+         gate_cli.add_eval_gate_args, gate_cli.run_eval_gate)
     add_eval_parser(evaluate, "perception")
+
+    export = sub.add_parser("export", help="export a policy").add_subparsers(dest="task", required=True)
+    task(export, "low", "TorchScript + ONNX (normaliser inside) + JSON contract", low_cli.add_export_low_args,
+         low_cli.run_export_low)
+
+    task(sub, "demo", "shipped low + high policies through a handful of random gates (CPU)", gate_cli.add_demo_args,
+         gate_cli.run_demo)
     add_motions_parser(sub)
     add_detect_parser(sub)
+    viewer_cli.add_parsers(sub)
     return parser
 
 
