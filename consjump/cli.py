@@ -45,9 +45,9 @@ def _cmd_bench(args) -> int:
     cfg.validate()
     result = run_bench(cfg, args.steps)
     if args.out:
-        from consjump.training.runs import write_json_atomic
+        from consjump.atomic import write_json
 
-        write_json_atomic(result, args.out)
+        write_json(args.out, result)
     if args.json:
         print(json.dumps(result, indent=2))
     else:

@@ -8,12 +8,12 @@ import dataclasses
 import hashlib
 import json
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from consjump.atomic import atomic_path
 from consjump.config import LowLevelEnvConfig
 from consjump.kernels.observations import POLICY_DIM
 from consjump.perception.image_io import write_json
@@ -37,20 +37,6 @@ OBSERVATION_LAYOUT = [
 """consjump.kernels.observations' policy observation, in order; sizes sum to POLICY_DIM."""
 
 
-def _atomic_path(path: Path, write) -> None:
-    """write(tmp_path) beside path, then os.replace: readers never see a half-written export."""
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o644)  # mkstemp's 0600 would keep deployment copies private to this user
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def _run_onnx(path: Path, obs: np.ndarray) -> np.ndarray:
     """Outputs of the ONNX file: onnxruntime when installed, else onnx's reference evaluator (pure numpy)."""
     try:
@@ -64,7 +50,8 @@ def _run_onnx(path: Path, obs: np.ndarray) -> np.ndarray:
 
 
 def export_torchscript(actor: MLPActor, path: Path) -> None:
-    _atomic_path(path, lambda tmp: torch.jit.script(actor).save(tmp))
+    with atomic_path(path) as tmp:
+        torch.jit.script(actor).save(str(tmp))
 
 
 def export_onnx(actor: MLPActor, path: Path) -> None:
@@ -73,7 +60,8 @@ def export_onnx(actor: MLPActor, path: Path) -> None:
     program = torch.onnx.export(actor, (example,), input_names=["obs"], output_names=["actions"],
                                 opset_version=ONNX_OPSET, dynamic_shapes={"obs": {0: torch.export.Dim("batch")}},
                                 dynamo=True, verbose=False)
-    _atomic_path(path, lambda tmp: program.save(tmp, external_data=False))
+    with atomic_path(path) as tmp:
+        program.save(str(tmp), external_data=False)
 
 
 def verify_exports(actor: MLPActor, torchscript: Path, onnx_path: Path, samples: int = 256, seed: int = 0) -> dict:

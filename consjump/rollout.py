@@ -63,8 +63,6 @@ from __future__ import annotations
 import datetime
 import io
 import json
-import os
-import tempfile
 import zipfile
 import zlib
 from dataclasses import dataclass, field
@@ -72,6 +70,7 @@ from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 import numpy as np
+from consjump.atomic import write_bytes
 
 FORMAT = "consjump.rollout"
 VERSION = 1
@@ -222,25 +221,9 @@ class Rollout:
         payload = {META_KEY: np.frombuffer(json.dumps(self.meta).encode("utf-8"), dtype=np.uint8)}
         payload.update(self.arrays)
         np.savez_compressed(buf, **payload)
-        atomic_write_bytes(path, buf.getvalue())
+        write_bytes(path, buf.getvalue())
         self.path = path
         return path
-
-
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    """Write to a temporary file next to `path`, fsync, then rename over it."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _validate(meta: dict, arrays: dict[str, np.ndarray], where: str) -> None:

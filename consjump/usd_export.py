@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from consjump.atomic import atomic_path
 from consjump.rollout import Rollout, Shape, load_rollout
 
 USD_SUFFIXES = (".usd", ".usda", ".usdc")
@@ -110,12 +109,9 @@ def export_usd(rollout: Rollout, out: str | Path, spacing: float = 3.0) -> Path:
     from pxr import Gf, Sdf, Usd, UsdGeom
 
     out = check_usd_path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=out.suffix)
-    os.close(fd)
-    os.unlink(tmp)  # USD refuses to create a layer over an existing file
-    try:
-        stage = Usd.Stage.CreateNew(tmp)
+    with atomic_path(out) as tmp:
+        tmp.unlink()  # USD refuses to create a layer over an existing file
+        stage = Usd.Stage.CreateNew(str(tmp))
         UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z)
         UsdGeom.SetStageMetersPerUnit(stage, 1.0)
         stage.SetTimeCodesPerSecond(1.0 / rollout.control_dt)
@@ -152,10 +148,6 @@ def export_usd(rollout: Rollout, out: str | Path, spacing: float = 3.0) -> Path:
             lane += 1
         stage.GetRootLayer().Save()
         del stage
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     layer = Sdf.Layer.Find(str(out))
     if layer is not None:
         layer.Reload()  # a stage of the old file opened in this process would keep showing stale data

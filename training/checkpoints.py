@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import os
 import pickle
-import tempfile
 
 import torch
 
 from rsl_rl.runners import OnPolicyRunner
+from consjump.atomic import atomic_write
 
 OBS_DIM_FIELDS: dict[str, tuple[str, str, int]] = {
     "actor": ("actor_state_dict", "mlp.0.weight", 1),
@@ -24,19 +24,8 @@ OBS_DIM_FIELDS: dict[str, tuple[str, str, int]] = {
 
 
 def save_checkpoint_atomic(obj: dict, path: str | os.PathLike) -> None:
-    """torch.save to a temp file beside path, fsync, os.replace: readers see the old or the new file, never half."""
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=os.path.basename(path) + ".", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(obj, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+    """torch.save, atomically: readers see the old or the new file, never half of one."""
+    atomic_write(path, lambda f: torch.save(obj, f))
 
 
 def load_checkpoint(

@@ -13,7 +13,8 @@ import torch
 from consjump.envs.gate_env import GateEnv, GateEnvConfig, torch_device
 from consjump.policy import load_low_level_policy
 from consjump.training.checkpoints import AtomicOnPolicyRunner
-from consjump.training.runs import learn, make_run_dir, write_json_atomic
+from consjump.atomic import write_json
+from consjump.training.runs import learn, make_run_dir
 
 _MLP = [512, 256, 128]
 LOG_ROOT = os.path.join("logs", "high")
@@ -76,9 +77,10 @@ def train_high(
     env = GateEnv(env_cfg, low_policy)
     run_dir = make_run_dir(log_root, run_name)
     runner_cfg = copy.deepcopy(runner_cfg)
-    write_json_atomic({"env": dataclasses.asdict(env.cfg), "runner": runner_cfg,
-                       "low_checkpoint": os.path.abspath(low_checkpoint), "resumed_from": resume_from,
-                       "max_iterations": max_iterations}, os.path.join(run_dir, "config.json"))
+    write_json(os.path.join(run_dir, "config.json"),
+               {"env": dataclasses.asdict(env.cfg), "runner": runner_cfg,
+                "low_checkpoint": os.path.abspath(low_checkpoint), "resumed_from": resume_from,
+                "max_iterations": max_iterations})
     runner = AtomicOnPolicyRunner(env, runner_cfg, log_dir=run_dir, device=str(env.device))
     learn(runner, run_dir, max_iterations, resume_from)
     return run_dir

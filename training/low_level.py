@@ -15,7 +15,8 @@ from consjump.envs.low_level import LowLevelEnv
 from consjump.motions import MotionLibrary
 from consjump.training.amp import amp_runner_cfg
 from consjump.training.checkpoints import AtomicOnPolicyRunner
-from consjump.training.runs import apply_runner_overrides, latest_checkpoint, learn, make_run_dir, write_json_atomic
+from consjump.atomic import write_json
+from consjump.training.runs import apply_runner_overrides, latest_checkpoint, learn, make_run_dir
 
 LOG_ROOT = os.path.join("logs", "low")
 
@@ -45,10 +46,10 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
     env.set_reference_init(library.sample_frames, reference_init, seed=env_cfg.sim.seed)
     run_dir = make_run_dir(log_root, run_name)
     runner_cfg = copy.deepcopy(runner_cfg)
-    write_json_atomic({"env": dataclasses.asdict(env_cfg), "runner": runner_cfg, "motions": motions or "built-in",
-                       "motion_clips": library.names, "reference_init": reference_init,
-                       "resumed_from": resume_from, "max_iterations": iterations},
-                      os.path.join(run_dir, "config.json"))
+    write_json(os.path.join(run_dir, "config.json"),
+               {"env": dataclasses.asdict(env_cfg), "runner": runner_cfg, "motions": motions or "built-in",
+                "motion_clips": library.names, "reference_init": reference_init, "resumed_from": resume_from,
+                "max_iterations": iterations})
     runner = AtomicOnPolicyRunner(env, runner_cfg, log_dir=run_dir, device=str(env.device))
     gen = torch.Generator(device=env.device).manual_seed(env_cfg.sim.seed + 1)
     runner.alg.set_reference_sampler(functools.partial(library.sample_amp_pairs, dt=env.control_dt, generator=gen))

@@ -8,10 +8,8 @@ from __future__ import annotations
 import ast
 import datetime
 import glob
-import json
 import os
 import re
-import tempfile
 
 
 def apply_runner_overrides(cfg: dict, overrides: list[str]) -> dict:
@@ -60,20 +58,6 @@ def latest_checkpoint(root: str, load_run: str | None = None) -> str:
         if models := _models(run):
             return max(models)[1]
     raise FileNotFoundError(f"--resume: no run with a model_<it>.pt under {root}")
-
-
-def write_json_atomic(obj, path: str) -> None:
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=os.path.basename(path) + ".", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(obj, f, indent=2, default=str)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 def learn(runner, run_dir: str, iterations: int, resume_from: str | None) -> None:

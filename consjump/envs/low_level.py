@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import contextlib
 
-import numpy as np
 import torch
 import warp as wp
 from tensordict import TensorDict

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -22,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from consjump import kinematics
+from consjump.atomic import atomic_write
 from consjump.motions import rotations as rot
 from consjump.scenes import aliengo
 
@@ -164,19 +164,6 @@ class MotionClip:
         atomic_write(path, lambda f: np.savez(f, meta=np.array(json.dumps(meta)), root_pos=self.root_pos,
                                               root_quat=self.root_quat, joint_q=self.joint_q))
         return path
-
-
-def atomic_write(path: Path, write) -> None:
-    """Call write(file) on a temp file next to path and move it into place only if that succeeded."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
 
 
 def reorder_joints(joint_q: np.ndarray, names: list[str], source: str) -> np.ndarray:

@@ -8,7 +8,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from consjump.motions.clip import MotionClip, atomic_write
+from consjump.atomic import atomic_write
+from consjump.motions.clip import MotionClip
 from consjump.motions.validate import contacts
 from consjump.scenes import aliengo
 

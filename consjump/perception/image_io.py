@@ -4,13 +4,12 @@ reader never sees half a file."""
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from consjump import atomic
 from consjump.perception.camera import CameraIntrinsics
 
 
@@ -60,26 +59,12 @@ def load_intrinsics(path) -> CameraIntrinsics:
     return CameraIntrinsics.from_dict(data)
 
 
-def _atomic_write(path, write) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-    return path
-
-
 def write_json(path, data) -> Path:
-    return _atomic_write(path, lambda f: f.write((json.dumps(data, indent=2) + "\n").encode()))
+    return atomic.write_json(path, data)
 
 
 def write_png(path, rgb: np.ndarray) -> Path:
     ok, buf = cv2.imencode(".png", rgb[..., ::-1] if rgb.ndim == 3 else rgb)
     if not ok:
         raise ValueError(f"could not encode {path} as PNG")
-    return _atomic_write(path, lambda f: f.write(buf.tobytes()))
+    return atomic.write_bytes(path, buf.tobytes())
