@@ -143,8 +143,15 @@ def test_random_actions_never_crash(random_env):
         obs, rew, done, extras = env.step(6 * torch.rand(env.num_envs, 12, generator=gen) - 3)
         assert torch.isfinite(obs["policy"]).all() and torch.isfinite(rew).all()
         dones += int(done.sum())
+        log = extras["log"]
+        if done.any():  # one entry per ended episode, so rsl_rl's mean is a mean over episodes
+            assert set(log) >= {"/reward/track_lin_vel_xy", "/termination/fall"}
+            assert log["/termination/fall"].shape == (int(done.sum()),)
+            torch.testing.assert_close(log["/termination/fall"] + log["/termination/timeout"],
+                                       torch.ones(int(done.sum())))
+        else:
+            assert log == {}
     assert dones > 0, "violent random actions should end episodes"
-    assert set(extras["log"]) >= {"/reward/track_lin_vel_xy", "/termination/fall"}
     assert extras["amp_terminal"].shape == (env.num_envs, 43)
 
 

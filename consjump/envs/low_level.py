@@ -210,14 +210,16 @@ class LowLevelEnv:
         return self.obs.clone(), self.reward_t.clone(), self.done_t.clone(), extras
 
     def _episode_log(self) -> dict[str, torch.Tensor]:
-        """Per-term episode sums of the worlds that finished this step, averaged and divided by the maximum
-        episode duration (legged_gym's convention), plus the share of falls and time-outs."""
-        done = self.done_t
-        count = done.sum().clamp(min=1.0)
-        per_term = (self.episode_sums_final_t * done[:, None]).sum(0) / count / self.cfg.termination.episode_length_s
-        log = {f"/reward/{name}": per_term[i] for i, name in enumerate(self.term_names)}
-        log["/termination/fall"] = (self.terminated_t * done).sum() / count
-        log["/termination/timeout"] = (self.truncated_t * done).sum() / count
+        """One value per episode that ended in this step (rsl_rl averages the concatenation, so this is a mean
+        over episodes): per-term sums divided by the maximum episode duration (legged_gym's convention), and
+        whether the episode ended in a fall or a time-out. Empty when no episode ended."""
+        ended = self.done_t.nonzero().squeeze(-1)
+        if ended.numel() == 0:
+            return {}
+        per_term = self.episode_sums_final_t[ended] / self.cfg.termination.episode_length_s
+        log = {f"/reward/{name}": per_term[:, i] for i, name in enumerate(self.term_names)}
+        log["/termination/fall"] = self.terminated_t[ended]
+        log["/termination/timeout"] = self.truncated_t[ended]
         return log
 
     # -- helpers for users and tasks ----------------------------------------------------------------------------
