@@ -73,8 +73,12 @@ def bench_env(cfg: LowLevelEnvConfig, steps: int) -> dict:
     first_step_s = time.perf_counter() - t
     rate = _rate(step, steps, env.num_envs, dev)
     mem1 = _used_memory(dev)
+    # the same step with zero actions: robots stand, so the solver sees the contacts of the bare benchmark
+    env.reset_worlds(torch.ones(env.num_envs, dtype=torch.bool, device=env.device))
+    actions.zero_()
+    standing = _rate(lambda: env.step(actions), steps, env.num_envs, dev)
     out = {"build_s": build_s, "first_step_s": first_step_s, "env_steps_per_s": rate,
-           "non_finite_resets": env.non_finite_resets}
+           "standing_env_steps_per_s": standing, "non_finite_resets": env.non_finite_resets}
     if mem0 is not None:
         out["gpu_mem_mib_per_1000_worlds"] = (mem1 - mem0) / 2**20 / env.num_envs * 1000
     return out
@@ -93,6 +97,8 @@ def run_bench(cfg: LowLevelEnvConfig, steps: int) -> dict:
         "bare_solver_env_steps_per_s": bare,
         "full_env_steps_per_s": env["env_steps_per_s"],
         "full_over_bare": env["env_steps_per_s"] / bare,
+        "full_standing_env_steps_per_s": env["standing_env_steps_per_s"],
+        "full_standing_over_bare": env["standing_env_steps_per_s"] / bare,
         "gpu_mem_mib_per_1000_worlds": env.get("gpu_mem_mib_per_1000_worlds"),
         "non_finite_resets": env["non_finite_resets"],
     }
