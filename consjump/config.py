@@ -120,25 +120,29 @@ def as_dict(cfg) -> dict:
     return dataclasses.asdict(cfg)
 
 
-def apply_overrides(cfg, overrides: list[str]):
-    """Apply `section.field=value` strings (value parsed as a Python literal) to a nested dataclass config."""
+def parse_override(item: str) -> tuple[list[str], object]:
+    """`a.b.c=value` -> (["a", "b", "c"], value parsed as a Python literal, else the raw string)."""
     import ast
 
+    if "=" not in item:
+        raise ValueError(f"override {item!r} is not of the form section.field=value")
+    path, raw = item.split("=", 1)
+    try:
+        return path.split("."), ast.literal_eval(raw)
+    except (ValueError, SyntaxError):
+        return path.split("."), raw
+
+
+def apply_overrides(cfg, overrides: list[str]):
+    """Apply `section.field=value` strings to a nested dataclass config."""
     for item in overrides:
-        if "=" not in item:
-            raise ValueError(f"override {item!r} is not of the form section.field=value")
-        path, raw = item.split("=", 1)
+        (*parents, leaf), value = parse_override(item)
         target = cfg
-        *parents, leaf = path.split(".")
         for p in parents:
             if not hasattr(target, p):
                 raise ValueError(f"override {item!r}: no config section {p!r}")
             target = getattr(target, p)
         if not hasattr(target, leaf):
             raise ValueError(f"override {item!r}: no field {leaf!r} in {type(target).__name__}")
-        try:
-            value = ast.literal_eval(raw)
-        except (ValueError, SyntaxError):
-            value = raw
         setattr(target, leaf, value)
     return cfg

@@ -24,40 +24,29 @@ def _env_cfg(args, num_envs: int):
     return cfg
 
 
+_SET_HELP = "gate env config override, e.g. episode.post_passage_s=0.5 or low.randomization.latency=(0,0)"
+
+
 def _add_set(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
-                   help="gate env config override, e.g. episode.post_passage_s=0.5 or low.randomization.latency=(0,0)")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE", help=_SET_HELP)
 
 
 # -- train high ---------------------------------------------------------------------------------------------------
 def add_train_high_args(p: argparse.ArgumentParser) -> None:
     from consjump.training.high_level import LOG_ROOT
+    from consjump.training.runs import add_common_train_args
 
     p.add_argument("--low", required=True, metavar="CHECKPOINT",
                    help="frozen low level: rsl_rl model_<it>.pt or a TorchScript export")
-    p.add_argument("--num-envs", type=int, default=16)
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--max-iterations", type=int, default=10)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--resume", action="store_true", help="continue from the newest run's last checkpoint")
-    p.add_argument("--load-run", default=None, help="with --resume: the run folder (name under logs/high or path)")
-    p.add_argument("--checkpoint", default=None, help="continue from this checkpoint file")
-    p.add_argument("--run-name", default="")
-    p.add_argument("--log-root", default=LOG_ROOT)
-    p.add_argument("--headless", action="store_true", help="accepted for legged_gym habits; training never renders")
-    _add_set(p)
-    p.add_argument("--runner-set", action="append", default=[], metavar="KEY.SUB=VALUE",
-                   help="rsl_rl runner config override, e.g. algorithm.learning_rate=5e-4")
+    add_common_train_args(p, LOG_ROOT, _SET_HELP)
 
 
 def run_train_high(args) -> int:
     from consjump.training.high_level import high_runner_cfg, train_high
-    from consjump.training.runs import apply_runner_overrides, latest_checkpoint
+    from consjump.training.runs import apply_runner_overrides, resume_checkpoint
 
     cfg = _env_cfg(args, args.num_envs)
-    resume_from = args.checkpoint
-    if args.resume and resume_from is None:
-        resume_from = latest_checkpoint(args.log_root, args.load_run)
+    resume_from = resume_checkpoint(args)
     runner_cfg = apply_runner_overrides(high_runner_cfg(), args.runner_set)
     run_dir = train_high(args.low, cfg, runner_cfg, args.max_iterations, log_root=args.log_root,
                          run_name=args.run_name, resume_from=resume_from)

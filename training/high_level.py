@@ -13,47 +13,17 @@ import torch
 from consjump.envs.gate_env import GateEnv, GateEnvConfig, torch_device
 from consjump.policy import load_low_level_policy
 from consjump.training.checkpoints import AtomicOnPolicyRunner
+from consjump.training.ppo_cfg import ppo_runner_cfg
 from consjump.atomic import write_json
 from consjump.training.runs import learn, make_run_dir
 
-_MLP = [512, 256, 128]
 LOG_ROOT = os.path.join("logs", "high")
 
 
 def high_runner_cfg() -> dict:
-    """rsl_rl runner config of the high level: the low level's network shape and PPO settings, no AMP. A smaller
-    initial std than the low level's, since the actions are commands in m/s and rad/s, not joint offsets."""
-    return {
-        "num_steps_per_env": 24,
-        "save_interval": 50,
-        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
-        "actor": {
-            "class_name": "MLPModel",
-            "hidden_dims": list(_MLP),
-            "activation": "elu",
-            "obs_normalization": True,
-            "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 0.5, "std_type": "scalar"},
-        },
-        "critic": {"class_name": "MLPModel", "hidden_dims": list(_MLP), "activation": "elu",
-                   "obs_normalization": True},
-        "algorithm": {
-            "class_name": "PPO",
-            "learning_rate": 1.0e-3,
-            "schedule": "adaptive",
-            "desired_kl": 0.01,
-            "num_learning_epochs": 5,
-            "num_mini_batches": 4,
-            "gamma": 0.99,
-            "lam": 0.95,
-            "clip_param": 0.2,
-            "entropy_coef": 0.01,
-            "value_loss_coef": 1.0,
-            "use_clipped_value_loss": True,
-            "max_grad_norm": 1.0,
-        },
-        "logger": "tensorboard",
-        "check_for_nan": True,
-    }
+    """Plain PPO with the low level's network shape and settings; a smaller initial std than the low level's,
+    since the actions are commands in m/s and rad/s, not joint offsets."""
+    return ppo_runner_cfg(init_std=0.5)
 
 
 def train_high(

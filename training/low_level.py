@@ -16,7 +16,8 @@ from consjump.motions import MotionLibrary
 from consjump.training.amp import amp_runner_cfg
 from consjump.training.checkpoints import AtomicOnPolicyRunner
 from consjump.atomic import write_json
-from consjump.training.runs import apply_runner_overrides, latest_checkpoint, learn, make_run_dir
+from consjump.training.runs import (add_common_train_args, apply_runner_overrides, learn, make_run_dir,
+                                    resume_checkpoint)
 
 LOG_ROOT = os.path.join("logs", "low")
 
@@ -58,30 +59,16 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
 
 
 def add_train_low_args(p) -> None:
-    p.add_argument("--num-envs", type=int, default=16)
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--max-iterations", type=int, default=10)
-    p.add_argument("--seed", type=int, default=0)
     p.add_argument("--motions", default=None, help="motion folder/file (default: the built-in library)")
     p.add_argument("--reference-init", type=float, default=0.5, help="share of episodes started from motion frames")
-    p.add_argument("--resume", action="store_true", help="continue from the newest run's last checkpoint")
-    p.add_argument("--load-run", default=None, help="with --resume: the run folder (name under logs/low or path)")
-    p.add_argument("--checkpoint", default=None, help="continue from this checkpoint file")
-    p.add_argument("--run-name", default="")
-    p.add_argument("--log-root", default=LOG_ROOT)
-    p.add_argument("--headless", action="store_true", help="accepted for legged_gym habits; training never renders")
-    p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE", help="env config override")
-    p.add_argument("--runner-set", action="append", default=[], metavar="KEY.SUB=VALUE",
-                   help="rsl_rl runner config override, e.g. algorithm.learning_rate=5e-4")
+    add_common_train_args(p, LOG_ROOT, "env config override, e.g. rewards.task_ratio=0.8")
 
 
 def run_train_low(args) -> int:
     cfg = LowLevelEnvConfig()
     cfg.sim.num_envs, cfg.sim.device, cfg.sim.seed = args.num_envs, args.device, args.seed
     apply_overrides(cfg, args.set)
-    resume_from = args.checkpoint
-    if args.resume and resume_from is None:
-        resume_from = latest_checkpoint(args.log_root, args.load_run)
+    resume_from = resume_checkpoint(args)
     runner_cfg = apply_runner_overrides(low_runner_cfg(cfg.sim.num_envs), args.runner_set)
     run_dir = train_low(cfg, runner_cfg, args.max_iterations, motions=args.motions,
                         reference_init=args.reference_init, log_root=args.log_root, run_name=args.run_name,

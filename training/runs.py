@@ -5,20 +5,18 @@ config.json (the resolved configs) and TensorBoard events."""
 
 from __future__ import annotations
 
-import ast
 import datetime
 import glob
 import os
 import re
 
+from consjump.config import parse_override
+
 
 def apply_runner_overrides(cfg: dict, overrides: list[str]) -> dict:
-    """`key.sub=value` strings (value a Python literal) into the nested runner dict; keys must exist."""
+    """`key.sub=value` strings into the nested runner dict; keys must exist."""
     for item in overrides:
-        if "=" not in item:
-            raise ValueError(f"runner override {item!r} is not of the form key.sub=value")
-        path, raw = item.split("=", 1)
-        *parents, leaf = path.split(".")
+        (*parents, leaf), value = parse_override(item)
         target = cfg
         for p in parents:
             if not isinstance(target.get(p), dict):
@@ -26,10 +24,7 @@ def apply_runner_overrides(cfg: dict, overrides: list[str]) -> dict:
             target = target[p]
         if leaf not in target:
             raise ValueError(f"runner override {item!r}: no key {leaf!r} (known: {sorted(target)})")
-        try:
-            target[leaf] = ast.literal_eval(raw)
-        except (ValueError, SyntaxError):
-            target[leaf] = raw
+        target[leaf] = value
     return cfg
 
 
@@ -71,3 +66,27 @@ def learn(runner, run_dir: str, iterations: int, resume_from: str | None) -> Non
         path = os.path.join(run_dir, f"model_{runner.current_learning_iteration}.pt")
         runner.save(path)
         print(f"\ninterrupted: saved {path}")
+
+
+def add_common_train_args(p, log_root: str, set_help: str) -> None:
+    """The flags every `consjump train` task takes, named as legged_gym users expect."""
+    p.add_argument("--num-envs", type=int, default=16)
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--max-iterations", type=int, default=10)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--resume", action="store_true", help="continue from the newest run's last checkpoint")
+    p.add_argument("--load-run", default=None, help=f"with --resume: the run folder (name under {log_root} or path)")
+    p.add_argument("--checkpoint", default=None, help="continue from this checkpoint file")
+    p.add_argument("--run-name", default="")
+    p.add_argument("--log-root", default=log_root)
+    p.add_argument("--headless", action="store_true", help="accepted for legged_gym habits; training never renders")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE", help=set_help)
+    p.add_argument("--runner-set", action="append", default=[], metavar="KEY.SUB=VALUE",
+                   help="rsl_rl runner config override, e.g. algorithm.learning_rate=5e-4")
+
+
+def resume_checkpoint(args) -> str | None:
+    """--checkpoint, else with --resume the last checkpoint of --load-run or of the newest run."""
+    if args.checkpoint is None and args.resume:
+        return latest_checkpoint(args.log_root, args.load_run)
+    return args.checkpoint

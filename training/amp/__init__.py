@@ -17,6 +17,8 @@ from __future__ import annotations
 import copy
 import dataclasses
 
+from consjump.training.ppo_cfg import ppo_runner_cfg
+
 from .amp_ppo import AMP_OBS_GROUP, AMP_TERMINAL_KEY, AMPPPO, AMPConfig, compose_reward
 from .discriminator import Discriminator, gradient_penalty, lsgan_loss, style_reward_from_scores
 from .replay_buffer import ReplayBuffer
@@ -35,48 +37,13 @@ __all__ = [
     "style_reward_from_scores",
 ]
 
-_MLP = [512, 256, 128]
-
 
 def _base_cfg() -> dict:
-    """Low-level runner config: SPEC networks, legged_gym's PPO settings, AMP defaults (AMPConfig)."""
-    return {
-        "num_steps_per_env": 24,
-        "save_interval": 50,
-        # "critic" is the env's full critic observation (policy terms + privileged base linear velocity).
-        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
-        "actor": {
-            "class_name": "MLPModel",
-            "hidden_dims": list(_MLP),
-            "activation": "elu",
-            "obs_normalization": True,
-            "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 1.0, "std_type": "scalar"},
-        },
-        "critic": {
-            "class_name": "MLPModel",
-            "hidden_dims": list(_MLP),
-            "activation": "elu",
-            "obs_normalization": True,
-        },
-        "algorithm": {
-            "class_name": "consjump.training.amp:AMPPPO",
-            "learning_rate": 1.0e-3,
-            "schedule": "adaptive",
-            "desired_kl": 0.01,
-            "num_learning_epochs": 5,
-            "num_mini_batches": 4,
-            "gamma": 0.99,
-            "lam": 0.95,
-            "clip_param": 0.2,
-            "entropy_coef": 0.01,
-            "value_loss_coef": 1.0,
-            "use_clipped_value_loss": True,
-            "max_grad_norm": 1.0,
-            "amp_cfg": {**dataclasses.asdict(AMPConfig()), "hidden_dims": list(AMPConfig.hidden_dims)},
-        },
-        "logger": "tensorboard",
-        "check_for_nan": True,
-    }
+    """Low-level runner config: the shared PPO config with AMPPPO and AMP defaults (AMPConfig)."""
+    cfg = ppo_runner_cfg(init_std=1.0)
+    cfg["algorithm"]["class_name"] = "consjump.training.amp:AMPPPO"
+    cfg["algorithm"]["amp_cfg"] = {**dataclasses.asdict(AMPConfig()), "hidden_dims": list(AMPConfig.hidden_dims)}
+    return cfg
 
 
 def _merge(base: dict, overrides: dict) -> dict:
