@@ -74,6 +74,16 @@ def yaw_alignment(d: wp.vec3, v: wp.vec3, heading: wp.vec3) -> float:
     return wp.acos(c)
 
 
+@wp.func
+def gate_direction(joint_q: wp.array(dtype=float), gate: wp.array2d(dtype=float), w: int) -> wp.vec3:
+    """d_BG: unit vector from the base to the gate centre, world frame (zero when they coincide)."""
+    rel = wp.vec3(gate[w, 0], gate[w, 1], gate[w, 2]) - base_pos(joint_q, w)
+    n = wp.length(rel)
+    if n > 1.0e-9:
+        return rel / n
+    return wp.vec3(0.0)
+
+
 @wp.kernel
 def gate_geometry(
     joint_q: wp.array(dtype=float),
@@ -83,12 +93,7 @@ def gate_geometry(
 ):
     """out[w] = d_BG (3, unit vector base->gate centre, world frame), dphi_z, l_out, l_in."""
     w = wp.tid()
-    p = base_pos(joint_q, w)
-    rel = wp.vec3(gate[w, 0], gate[w, 1], gate[w, 2]) - p
-    n = wp.length(rel)
-    d = wp.vec3(0.0)
-    if n > 1.0e-9:
-        d = rel / n
+    d = gate_direction(joint_q, gate, w)
     heading = wp.quat_rotate(base_quat(joint_q, w), wp.vec3(1.0, 0.0, 0.0))
     dphi = yaw_alignment(d, base_lin_vel_world(joint_qd, w), heading)
     for i in range(3):

@@ -18,7 +18,8 @@ from consjump.kernels.frames import (
     joint_vel,
     projected_gravity,
 )
-from consjump.kernels.gate import GATE_PARAMS, NUM_BARS, bar_centre_and_half_extents, yaw_alignment
+from consjump.kernels.gate import (GATE_PARAMS, NUM_BARS, bar_centre_and_half_extents, gate_direction,
+                                   yaw_alignment)
 
 POLICY_DIM = 38  # w 3, g 3, q 12, qd 12, dphi_z 1, d_BG 3, a_H_{t-1} 2, l_out, l_in
 CRITIC_DIM = 41  # + base linear velocity (world frame)
@@ -230,11 +231,7 @@ def reward_direction(joint_q: wp.array(dtype=float), gate: wp.array2d(dtype=floa
     for leaving the gate behind (our choice: the paper only says the robot lands and keeps running)."""
     if passed != 0.0:
         return wp.vec3(1.0, 0.0, 0.0)
-    rel = wp.vec3(gate[w, 0], gate[w, 1], gate[w, 2]) - base_pos(joint_q, w)
-    n = wp.length(rel)
-    if n < 1.0e-9:
-        return wp.vec3(0.0)
-    return rel / n
+    return gate_direction(joint_q, gate, w)
 
 
 @wp.kernel
@@ -338,11 +335,7 @@ def high_level_observations(
     ang = wp.quat_rotate_inv(q, base_ang_vel_world(joint_qd, w))
     g = projected_gravity(q)
     v = base_lin_vel_world(joint_qd, w)
-    rel = wp.vec3(gate[w, 0], gate[w, 1], gate[w, 2]) - base_pos(joint_q, w)
-    n = wp.length(rel)
-    d = wp.vec3(0.0)
-    if n > 1.0e-9:
-        d = rel / n
+    d = gate_direction(joint_q, gate, w)
     heading = wp.quat_rotate(q, wp.vec3(1.0, 0.0, 0.0))
     for i in range(3):
         policy_obs[w, i] = ang[i]
