@@ -81,7 +81,7 @@ class InitConfig:
 class TerminationConfig:
     episode_length_s: float = 20.0
     max_tilt: float = 1.0  # rad of roll or pitch
-    fall_contact_force: float = 1.0  # N on trunk, hips or thighs
+    fall_contact_force: float = 1.0  # N on trunk, hips or thighs ends the episode (on calves: no flight reward)
 
 
 @dataclass

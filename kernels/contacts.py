@@ -1,5 +1,5 @@
-"""Contact bookkeeping per world from the solver's contact list: per-foot contact forces, the all-feet-airborne
-mask, ground contact of bodies that mean a fall, and robot-gate contact."""
+"""Contact bookkeeping per world from the solver's contact list: per-foot contact forces, the airborne mask,
+ground contact of the other robot parts (and of those that mean a fall), and robot-gate contact."""
 
 import warp as wp
 
@@ -35,8 +35,9 @@ def accumulate_contacts(
     shape_kind: wp.array(dtype=int),
     shape_foot: wp.array(dtype=int),
     shape_world: wp.array(dtype=int),
-    fall_force_threshold: float,
+    force_threshold: float,
     foot_force: wp.array2d(dtype=wp.vec3),
+    body_ground_contact: wp.array(dtype=int),
     fall_contact: wp.array(dtype=int),
     gate_contact_points: wp.array(dtype=int),
 ):
@@ -68,17 +69,23 @@ def accumulate_contacts(
         return
     if robot_kind == SHAPE_FOOT:
         wp.atomic_add(foot_force, w, shape_foot[robot], f)
-    elif _is_fall_kind(robot_kind) and wp.length(f) > fall_force_threshold:
-        wp.atomic_max(fall_contact, w, 1)
+    elif wp.length(f) > force_threshold:
+        wp.atomic_max(body_ground_contact, w, 1)
+        if _is_fall_kind(robot_kind):
+            wp.atomic_max(fall_contact, w, 1)
 
 
 @wp.kernel
 def clear_contacts(
-    foot_force: wp.array2d(dtype=wp.vec3), fall_contact: wp.array(dtype=int), gate_contact_points: wp.array(dtype=int)
+    foot_force: wp.array2d(dtype=wp.vec3),
+    body_ground_contact: wp.array(dtype=int),
+    fall_contact: wp.array(dtype=int),
+    gate_contact_points: wp.array(dtype=int),
 ):
     w = wp.tid()
     for k in range(4):
         foot_force[w, k] = wp.vec3(0.0)
+    body_ground_contact[w] = 0
     fall_contact[w] = 0
     gate_contact_points[w] = 0
 
@@ -86,14 +93,18 @@ def clear_contacts(
 @wp.kernel
 def foot_contact_state(
     foot_force: wp.array2d(dtype=wp.vec3),
+    body_ground_contact: wp.array(dtype=int),
     threshold: float,
     foot_force_norm: wp.array2d(dtype=float),
     foot_contact: wp.array2d(dtype=float),
     all_feet_air: wp.array(dtype=float),
 ):
-    """m_air = 1 only when every foot's contact force is below the threshold."""
+    """m_air = 1 only when every foot's contact force is below the threshold (SPEC) and no other part of the robot
+    rests on the ground (ours: without it, kneeling on the calves with the feet up earned the air reward)."""
     w = wp.tid()
     air = float(1.0)
+    if body_ground_contact[w] != 0:
+        air = 0.0
     for k in range(4):
         n = wp.length(foot_force[w, k])
         foot_force_norm[w, k] = n

@@ -63,12 +63,18 @@ def test_air_mask_threshold_just_below_and_above_one_newton():
     forces[2, :, 0] = 0.7
     forces[2, :, 1] = 0.7  # |F| = 0.99 N from two components
     forces[3, :, 2] = 50.0
+    kneeling = np.array([0, 0, 0, 0], np.int32)
     norm = wp.zeros((4, 4), dtype=float, device=DEV)
     contact = wp.zeros((4, 4), dtype=float, device=DEV)
     air = wp.zeros(4, dtype=float, device=DEV)
-    wp.launch(ck.foot_contact_state, 4, [arr(forces, wp.vec3), ck.AIR_FORCE_THRESHOLD, norm, contact, air],
-              device=DEV)
+    wp.launch(ck.foot_contact_state, 4, [arr(forces, wp.vec3), arr(kneeling, int), ck.AIR_FORCE_THRESHOLD, norm,
+                                         contact, air], device=DEV)
     np.testing.assert_array_equal(air.numpy(), [1.0, 0.0, 1.0, 0.0])
+    # feet up but a calf on the ground (kneeling) is no flight
+    kneeling[0] = 1
+    wp.launch(ck.foot_contact_state, 4, [arr(forces, wp.vec3), arr(kneeling, int), ck.AIR_FORCE_THRESHOLD, norm,
+                                         contact, air], device=DEV)
+    np.testing.assert_array_equal(air.numpy(), [0.0, 0.0, 1.0, 0.0])
     np.testing.assert_array_equal(contact.numpy()[1], [0, 0, 1, 0])
     np.testing.assert_allclose(norm.numpy(), np.linalg.norm(forces, axis=-1), rtol=1e-6)
 
@@ -88,24 +94,27 @@ def test_accumulate_contacts_sorts_forces_by_world_and_role():
     for i, (a, b, force) in enumerate(pairs):
         s0[i], s1[i], f[i, :3] = a, b, force
     foot_force = wp.zeros((2, 4), dtype=wp.vec3, device=DEV)
+    body = wp.zeros(2, dtype=int, device=DEV)
     fall = wp.zeros(2, dtype=int, device=DEV)
     gate_pts = wp.zeros(2, dtype=int, device=DEV)
     wp.launch(ck.accumulate_contacts, len(s0), [
         arr([len(pairs)], int), arr(s0, int), arr(s1, int), arr(f, wp.spatial_vector), arr(kind, int), arr(foot, int),
-        arr(world, int), 1.0, foot_force, fall, gate_pts], device=DEV)
+        arr(world, int), 1.0, foot_force, body, fall, gate_pts], device=DEV)
     ff = foot_force.numpy()
     np.testing.assert_allclose(ff[0, 0], [1, 0, 50])
     np.testing.assert_allclose(ff[0, 3], [0, 0, 5])
     np.testing.assert_allclose(ff[1, 0], [0, 0, 10])
-    np.testing.assert_array_equal(fall.numpy(), [0, 0])
+    np.testing.assert_array_equal(body.numpy(), [1, 0])  # the calf of world 0 rests on the ground
+    np.testing.assert_array_equal(fall.numpy(), [0, 0])  # ... which is not a fall
     np.testing.assert_array_equal(gate_pts.numpy(), [0, 1])
     # a trunk on the ground with 2 N is a fall
     s0[0], s1[0], f[0, :3] = 0, 1, [0, 0, 2.0]
-    wp.launch(ck.clear_contacts, 2, [foot_force, fall, gate_pts], device=DEV)
+    wp.launch(ck.clear_contacts, 2, [foot_force, body, fall, gate_pts], device=DEV)
     wp.launch(ck.accumulate_contacts, len(s0), [
         arr([1], int), arr(s0, int), arr(s1, int), arr(f, wp.spatial_vector), arr(kind, int), arr(foot, int),
-        arr(world, int), 1.0, foot_force, fall, gate_pts], device=DEV)
+        arr(world, int), 1.0, foot_force, body, fall, gate_pts], device=DEV)
     np.testing.assert_array_equal(fall.numpy(), [1, 0])
+    np.testing.assert_array_equal(body.numpy(), [1, 0])
 
 
 def _obs_reference(q, qd, last_actions, commands):

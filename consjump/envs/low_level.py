@@ -25,7 +25,8 @@ class LowLevelEnv:
     def __init__(self, cfg: LowLevelEnvConfig | None = None):
         self.cfg = cfg = cfg or LowLevelEnvConfig()
         cfg.validate()
-        self.sim = Simulation(cfg.sim, cfg.actuator, cfg.randomization, with_gate=cfg.gate.enabled)
+        self.sim = Simulation(cfg.sim, cfg.actuator, cfg.randomization, with_gate=cfg.gate.enabled,
+                              contact_force_threshold=cfg.termination.fall_contact_force)
         self.num_envs = cfg.sim.num_envs
         self.wp_device = self.sim.device
         self.device = wp.device_to_torch(self.wp_device)

@@ -32,8 +32,11 @@ def _or_overflow(overflow: wp.array(dtype=wp.int32), acc: wp.array(dtype=wp.int3
 class Simulation:
     """Owns model, states, control and solver; `physics_step()` is graph-capturable (no host reads)."""
 
-    def __init__(self, sim: SimConfig, act: ActuatorConfig, rand: RandomizationConfig, with_gate: bool = False):
+    def __init__(self, sim: SimConfig, act: ActuatorConfig, rand: RandomizationConfig, with_gate: bool = False,
+                 contact_force_threshold: float = 1.0):
+        """contact_force_threshold: N above which a non-foot part counts as touching the ground."""
         self.cfg = sim
+        self.contact_force_threshold = contact_force_threshold
         self.device = resolve_device(sim.device)
         self.num_envs = sim.num_envs
         self.substeps = sim.substeps
@@ -94,6 +97,7 @@ class Simulation:
         self.foot_force_norm = wp.zeros((n, 4), **f32)
         self.foot_contact = wp.zeros((n, 4), **f32)
         self.all_feet_air = wp.zeros(n, **f32)
+        self.body_ground_contact = wp.zeros(n, dtype=int)
         self.fall_contact = wp.zeros(n, dtype=int)
         self.gate_contact_points = wp.zeros(n, dtype=int)
         self.foot_pos_world = wp.zeros((n, 4), dtype=wp.vec3)
@@ -134,13 +138,14 @@ class Simulation:
 
     def update_contacts(self) -> None:
         wp.launch(contacts.clear_contacts, self.num_envs,
-                  [self.foot_force, self.fall_contact, self.gate_contact_points])
+                  [self.foot_force, self.body_ground_contact, self.fall_contact, self.gate_contact_points])
         wp.launch(contacts.accumulate_contacts, self.contacts.rigid_contact_max, [
             self.contacts.rigid_contact_count, self.contacts.rigid_contact_shape0, self.contacts.rigid_contact_shape1,
             self.obs_last.contact_f, self.shape_kind, self.shape_foot, self.model.shape_world,
-            contacts.AIR_FORCE_THRESHOLD, self.foot_force, self.fall_contact, self.gate_contact_points])
+            self.contact_force_threshold, self.foot_force, self.body_ground_contact, self.fall_contact,
+            self.gate_contact_points])
         wp.launch(contacts.foot_contact_state, self.num_envs, [
-            self.foot_force, contacts.AIR_FORCE_THRESHOLD, self.foot_force_norm, self.foot_contact,
+            self.foot_force, self.body_ground_contact, contacts.AIR_FORCE_THRESHOLD, self.foot_force_norm, self.foot_contact,
             self.all_feet_air])
 
     def update_feet(self) -> None:
