@@ -15,7 +15,8 @@ from pathlib import Path
 
 import viser
 
-from consjump.rollout import atomic_write_bytes, load_rollout
+from consjump.atomic import write_bytes
+from consjump.rollout import load_rollout
 from consjump.viewer.gui import CAMERA_OFFSET, ViewerGui
 from consjump.viewer.scene import RolloutScene
 
@@ -68,7 +69,7 @@ def export_html(paths: list[str | Path], out: str | Path, spacing: float = 3.0, 
     finally:
         viewer.close()
     out = Path(out)
-    atomic_write_bytes(out, html.encode("utf-8"))
+    write_bytes(out, html.encode("utf-8"))
     return out
 
 
