@@ -206,3 +206,11 @@ def test_gate_moves_for_a_subset_without_rebuilding(gate_env):
     pts = env.sim.gate_contact_points.numpy()
     assert pts[0] == 0 and pts[1] > 0
     np.testing.assert_allclose(env.sim.gate.numpy()[0], [3.0, 0.0, 0.5, 0.8, 0.6, 0.05], rtol=1e-6)
+
+
+def test_contact_overflow_fails_loudly():
+    cfg = quiet_cfg(2)
+    cfg.sim.nconmax = 2  # four feet need four contact points
+    env = LowLevelEnv(cfg)
+    with pytest.raises(RuntimeError, match=r"overflow in 2 world\(s\).*raise sim.nconmax \(now 2\)"):
+        env.step(torch.zeros(2, 12))

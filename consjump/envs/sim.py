@@ -167,10 +167,12 @@ class Simulation:
         if bits.any():
             worlds = np.nonzero(bits)[0]
             names = [b.name for b in newton.solvers.SolverMuJoCo.OverflowBits if int(bits[worlds[0]]) & int(b)]
+            data = self.solver.mjw_data
             raise RuntimeError(
                 f"contact/constraint capacity overflow in {len(worlds)} world(s) (first: {worlds[:8].tolist()}, "
-                f"bits {int(bits[worlds[0]]):#x} {names}); raise sim.nconmax (now {self.cfg.nconmax}) or "
-                f"sim.njmax (now {self.cfg.njmax})")
+                f"bits {int(bits[worlds[0]]):#x} {names}); raise sim.nconmax (now {self.cfg.nconmax}, "
+                f"{data.naconmax // data.nworld} per world after MuJoCo Warp's rounding) or sim.njmax "
+                f"(now {self.cfg.njmax})")
 
     def set_gates(self, world_mask: wp.array, gate_params: wp.array) -> None:
         """Move and resize the gate frames of the worlds where world_mask (float, N) is non-zero to gate_params
