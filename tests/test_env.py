@@ -212,5 +212,6 @@ def test_contact_overflow_fails_loudly():
     cfg = quiet_cfg(2)
     cfg.sim.nconmax = 2  # four feet need four contact points
     env = LowLevelEnv(cfg)
-    with pytest.raises(RuntimeError, match=r"overflow in 2 world\(s\).*raise sim.nconmax \(now 2\)"):
+    message = r"overflow in 2 world\(s\).*BROADPHASE.*raise sim.nconmax \(now 2, 8 per world"
+    with pytest.raises(RuntimeError, match=message):
         env.step(torch.zeros(2, 12))

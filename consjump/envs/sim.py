@@ -3,6 +3,7 @@ the analytic actuator applied every substep, and per-world contact bookkeeping. 
 
 from __future__ import annotations
 
+import mujoco_warp
 import numpy as np
 import warp as wp
 
@@ -166,7 +167,8 @@ class Simulation:
         bits = self.overflow.numpy()
         if bits.any():
             worlds = np.nonzero(bits)[0]
-            names = [b.name for b in newton.solvers.SolverMuJoCo.OverflowBits if int(bits[worlds[0]]) & int(b)]
+            flags = [*mujoco_warp.OverflowType, *newton.solvers.SolverMuJoCo.OverflowBits]
+            names = [f.name for f in flags if int(bits[worlds[0]]) & int(f)]
             data = self.solver.mjw_data
             raise RuntimeError(
                 f"contact/constraint capacity overflow in {len(worlds)} world(s) (first: {worlds[:8].tolist()}, "
