@@ -8,18 +8,13 @@ import sys
 
 
 def _cmd_info(args) -> int:
-    import mujoco
-    import mujoco_warp
-    import rsl_rl  # noqa: F401
-    import torch
+    from importlib.metadata import version
+
     import warp as wp
 
-    import newton
     from consjump import __version__
     from consjump.scenes import aliengo
     from consjump.scenes.builder import build_scene
-
-    from importlib.metadata import version
 
     print(f"consjump {__version__}")
     for pkg in ("warp-lang", "newton", "mujoco", "mujoco-warp", "rsl-rl-lib", "torch", "viser", "usd-core"):
@@ -30,7 +25,6 @@ def _cmd_info(args) -> int:
     print(f"model: {aliengo.MODEL_FILE.name}: {layout.bodies_per_world} bodies, {len(aliengo.JOINT_NAMES)} joints "
           f"({', '.join(aliengo.JOINT_NAMES)}), mass {robot_mass:.3f} kg, "
           f"{model.shape_count} shapes per world incl. 4 gate bars and the ground")
-    del mujoco, mujoco_warp, newton, torch
     return 0
 
 
