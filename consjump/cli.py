@@ -60,6 +60,7 @@ def _cmd_bench(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="consjump", description=__doc__)
+    parser.add_argument("--verbose", action="store_true", help="show Warp's kernel compile/load messages")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("info", help="versions, devices and a model summary")
@@ -114,6 +115,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    import warp as wp
+
+    # Warp reports every kernel module it loads; a first run compiles them (about a minute, cached afterwards).
+    if not args.verbose:
+        wp.config.quiet = True
+        wp.config.log_level = wp.LOG_WARNING
     try:
         return args.func(args)
     except (ValueError, FileNotFoundError) as e:
