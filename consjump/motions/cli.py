@@ -10,7 +10,7 @@ from consjump.motions import synth
 from consjump.motions.clip import MotionFormatError
 from consjump.motions.importers import MOTION_IMITATION_LEG_ORDER, import_file
 from consjump.motions.library import load_clips
-from consjump.motions.preview import preview_png
+from consjump.motions.preview import preview_png, preview_rollout
 from consjump.motions.retarget import FRAME_DURATION, retarget_file
 from consjump.motions.validate import format_table, validate_clip, violations
 
@@ -59,8 +59,12 @@ def _preview(args) -> int:
         if not clips:
             raise SystemExit(f"no clip named {args.clip!r} in {args.path or 'the built-in library'}")
     out = Path(args.out)
+    single = len(clips) == 1 and out.suffix in (".png", ".npz")
     for c in clips:
-        print(preview_png(c, out if len(clips) == 1 and out.suffix == ".png" else out / f"{c.name}.png"))
+        if single and out.suffix == ".npz" or not single and args.rollout:
+            print(preview_rollout(c, out if single else out / f"{c.name}.rollout.npz"))
+        else:
+            print(preview_png(c, out if single else out / f"{c.name}.png"))
     return 0
 
 
@@ -97,10 +101,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     s.add_argument("--leg-order", default=",".join(MOTION_IMITATION_LEG_ORDER), help="leg order of 19-column files")
     s.add_argument("--strict", action="store_true", help="reject quaternion sign flips instead of repairing them")
     s.set_defaults(func=_import)
-    s = sub.add_parser("preview", help="PNG of foot trajectories and joint angles")
+    s = sub.add_parser("preview", help="a rollout file for `consjump view`, or a PNG of foot paths and joint angles")
     s.add_argument("path", nargs="?", help=lib_help)
     s.add_argument("--clip", help="clip name (default: every clip)")
-    s.add_argument("--out", required=True, help=".png for one clip, else a folder")
+    s.add_argument("--out", required=True, help="X.rollout.npz or X.png for one clip, else a folder")
+    s.add_argument("--rollout", action="store_true", help="with a folder: write rollout files instead of PNGs")
     s.add_argument("--seed", type=int, default=0)
     s.set_defaults(func=_preview)
     return p

@@ -1,5 +1,5 @@
-"""PNG preview of a clip (foot heights and paths, joint angles) drawn with OpenCV, until the viewer can show
-rollout files."""
+"""Previews of a clip: a rollout file the viewer (`consjump view`) and the USD exporter show, and a PNG of foot
+heights, foot paths and joint angles drawn with OpenCV."""
 
 from __future__ import annotations
 
@@ -73,3 +73,28 @@ def preview_png(clip: MotionClip, path: str | Path) -> Path:
     path = Path(path)
     atomic_write(path, lambda f: f.write(buf.tobytes()))
     return path
+
+
+def preview_rollout(clip: MotionClip, path: str | Path) -> Path:
+    """The clip as a one-world rollout, one step per frame. Body poses come from Newton's forward kinematics of
+    our model, evaluated for all frames at once (one world per frame)."""
+    import warp as wp
+
+    import newton
+    from consjump.rollout import ModelDescription, PolicyGroup, RolloutRecorder
+    from consjump.scenes.builder import build_scene
+
+    n = clip.num_frames
+    model, layout = build_scene(n, with_gate=False, contact_gap=0.01, device="cpu")
+    q = np.concatenate([clip.root_pos, clip.root_quat, clip.joint_q], 1).astype(np.float32)
+    qd = np.concatenate([clip.root_lin_vel_world, clip.root_ang_vel_world, clip.joint_qd], 1).astype(np.float32)
+    state = model.state()
+    newton.eval_fk(model, wp.array(q.ravel(), dtype=float), wp.array(qd.ravel(), dtype=float), state)
+    body_q = state.body_q.numpy().reshape(n, 1, layout.bodies_per_world, 7)
+    rec = RolloutRecorder(ModelDescription.from_model(model, layout.bodies_per_world), 1, clip.frame_duration,
+                          policies=[PolicyGroup(clip.name, [0], source="motion clip")])
+    foot_contact = contacts(clip)
+    for t in range(n):
+        rec.record_step(body_q=body_q[t], joint_q=q[t:t + 1], joint_qd=qd[t:t + 1],
+                        foot_pos=clip.foot_pos_world[t:t + 1], foot_contact=foot_contact[t:t + 1])
+    return rec.finish().save(path)
