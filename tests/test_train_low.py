@@ -32,7 +32,9 @@ def test_run_folder_has_checkpoints_config_and_events(first_run):
     assert "jump_2.2" in cfg["motion_clips"]
     ckpt = load_checkpoint(os.path.join(run, "model_1.pt"), {"actor": 45, "critic": 48, "amp": 43})
     assert ckpt["iter"] == 1 and "amp_discriminator_state_dict" in ckpt
-    assert "amp_replay_buffer" not in ckpt  # kept out of checkpoints (size); it refills after a resume
+    # kept out of checkpoints for size: the replay buffer refills and the discriminator's Adam moments restart
+    assert "amp_replay_buffer" not in ckpt and "amp_optimizer_state_dict" not in ckpt
+    assert os.path.getsize(os.path.join(run, "model_1.pt")) < 10 * 2**20
 
 
 def test_resume_restores_state_and_continues(first_run):

@@ -8,6 +8,12 @@ Hooks (the same ones rsl_rl's RND extension uses):
   PPO, so running its steps after the PPO loop gives the same updates as interleaving them.
 - ``save`` / ``load``: discriminator (with its normaliser), its optimiser and the replay buffer go into the rsl_rl
   checkpoint dict next to PPO's entries; everything is tensors, numbers and plain dicts (torch.load weights_only=True).
+- ``broadcast_parameters``: multi-GPU runs (rsl_rl's ``multi_gpu_cfg``, one process per GPU) keep one discriminator:
+  rank 0's weights and normaliser are broadcast at the start of ``learn``, and every discriminator step averages its
+  gradients over the ranks before the optimiser step, as PPO does for actor and critic. The normaliser stays the same
+  on every rank because rsl_rl's EmpiricalNormalization all-reduces each batch's count, mean and variance whenever a
+  process group exists, so each update folds in the union of the ranks' batches. Each rank keeps its own replay
+  buffer (its own envs' pairs) and draws its own reference pairs; the logged AMP diagnostics are rank 0's.
 
 Environment contract (rsl_rl 5.5.1 VecEnv):
 - observations TensorDict group ``"amp"``: the AMP state s_t, shape (num_envs, D), float32, D = 43 for ConsJump
@@ -29,6 +35,7 @@ from tensordict import TensorDict
 from rsl_rl.algorithms import PPO
 from rsl_rl.models import MLPModel
 from rsl_rl.storage import RolloutStorage
+from rsl_rl.utils import reduce_gradients_in_buckets
 
 from .discriminator import Discriminator, gradient_penalty, lsgan_loss
 from .replay_buffer import ReplayBuffer
@@ -90,8 +97,6 @@ class AMPPPO(PPO):
         reference_sampler: ReferenceSampler | None = None,
         **ppo_kwargs,
     ) -> None:
-        if ppo_kwargs.get("multi_gpu_cfg") is not None:
-            raise ValueError("AMPPPO supports single-device training only (its discriminator is not synchronised).")
         super().__init__(actor, critic, storage, **ppo_kwargs)
         if AMP_OBS_GROUP not in storage.observations.keys():
             raise ValueError(
@@ -191,6 +196,10 @@ class AMPPPO(PPO):
             loss_gp = gradient_penalty(d_ref, x_ref, self.amp_cfg.grad_penalty_weight)
             self.discriminator_optimizer.zero_grad()
             (loss_gan + loss_gp).backward()
+            if self.is_multi_gpu:
+                reduce_gradients_in_buckets(
+                    self.discriminator.parameters(), self.gpu_world_size, self.grad_reduce_bucket_mb
+                )
             self.discriminator_optimizer.step()
             self.discriminator.update_normalization(pol_s, pol_next, ref_s, ref_next)
             sums["lsgan"] += loss_gan.item()
@@ -213,6 +222,12 @@ class AMPPPO(PPO):
                 f"{expected} each (the '{AMP_OBS_GROUP}' observation size)."
             )
         return s.to(self.device, torch.float32), s_next.to(self.device, torch.float32)
+
+    def broadcast_parameters(self) -> None:
+        """PPO's broadcast of actor and critic, then the discriminator's weights and normaliser from rank 0."""
+        super().broadcast_parameters()
+        for tensor in self.discriminator.state_dict().values():
+            torch.distributed.broadcast(tensor, src=0)
 
     def train_mode(self) -> None:
         super().train_mode()
