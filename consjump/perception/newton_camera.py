@@ -16,6 +16,9 @@ from consjump.perception.noise import SensorNoise
 
 # Newton cameras look along -Z with +Y up; OpenCV's optical frame looks along +Z with +Y down.
 _OPTICAL_TO_NEWTON = np.diag([1.0, -1.0, -1.0])
+# A black frame over a light ground: what GateDetector's fixed dark threshold expects.
+GATE_RGB = (12, 12, 14)
+GROUND_RGB = (150, 140, 120)
 
 
 def _albedo(rgb255) -> tuple[float, float, float]:
@@ -27,8 +30,8 @@ def build_gate_scene(
     gate: GateGeometry,
     *,
     ground: bool = True,
-    gate_rgb=(12, 12, 14),
-    ground_rgb=(150, 140, 120),
+    gate_rgb=GATE_RGB,
+    ground_rgb=GROUND_RGB,
     device=None,
 ) -> newton.Model:
     """A Newton model with a ground plane and the gate as four static boxes (top, bottom, left, right bars)."""
@@ -51,6 +54,15 @@ def build_gate_scene(
             label=f"gate_{name}",
         )
     return builder.finalize(device=device)
+
+
+def paint_gate_scene(model: newton.Model, gate_shapes, ground_shapes) -> None:
+    """Colour the given shapes of a simulation model as build_gate_scene does (the simulator's default palette
+    has a dark ground, which the detector's dark threshold would merge with the frame)."""
+    colors = model.shape_color.numpy()
+    colors[np.asarray(gate_shapes, dtype=np.int64)] = _albedo(GATE_RGB)
+    colors[np.asarray(ground_shapes, dtype=np.int64)] = _albedo(GROUND_RGB)
+    model.shape_color.assign(colors)
 
 
 def _pack_rgba(rgb255) -> int:
@@ -88,9 +100,17 @@ class NewtonCamera:
             w, h, intrinsics.fx, intrinsics.fy, intrinsics.cx + 0.5, intrinsics.cy + 0.5,
             k1=k1, k2=k2, k3=k3, p1=p1, p2=p2, sample_count=samples, device=model.device,
         )
-        self._color = self._sensor.allocate_image_color(1, w, h)
-        self._depth = self._sensor.allocate_image_depth_forward(1, w, h)
+        self._views = 0
         self._state = model.state()
+
+    def _images(self, views: int) -> tuple[wp.array, wp.array]:
+        """Output buffers for `views` views, reallocated only when the count changes."""
+        if views != self._views:
+            w, h = self.intrinsics.width, self.intrinsics.height
+            self._color = self._sensor.allocate_image_color(views, w, h)
+            self._depth = self._sensor.allocate_image_depth_forward(views, w, h)
+            self._views = views
+        return self._color, self._depth
 
     def render(
         self,
@@ -100,28 +120,49 @@ class NewtonCamera:
         noise: SensorNoise | None = None,
         rng: np.random.Generator | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        if camera.intrinsics != self.intrinsics:
+        return self.render_views([camera], state, noise=noise, rng=rng)[0]
+
+    def render_views(
+        self,
+        cameras: list[Camera],
+        state: newton.State | None = None,
+        *,
+        noise: SensorNoise | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """One (rgb, depth) per camera in one ray-tracing pass; camera i sees only world i of a multi-world model
+        (plus the shared shapes such as the ground). With a state, the shape BVH is refitted to it first, so
+        moved bodies and resized gate bars are seen where they are."""
+        if not cameras:
+            raise ValueError("render_views needs at least one camera")
+        if any(c.intrinsics != self.intrinsics for c in cameras):
             raise ValueError("camera.intrinsics differ from the ones this NewtonCamera was built with")
-        rotation = camera.rotation_wc @ _OPTICAL_TO_NEWTON
-        quat = _matrix_to_quat_xyzw(rotation)
+        if state is not None:
+            self.model.bvh_refit_shapes(state)
         transforms = wp.array(
-            [wp.transform(wp.vec3(*map(float, camera.position_w)), wp.quat(*quat))],
+            [wp.transform(wp.vec3(*map(float, c.position_w)),
+                          wp.quat(*_matrix_to_quat_xyzw(c.rotation_wc @ _OPTICAL_TO_NEWTON))) for c in cameras],
             dtype=wp.transformf,
             device=self.model.device,
         )
+        color, depth = self._images(len(cameras))
         self._sensor.update(
             state if state is not None else self._state,
             transforms,
             self._rays,
-            color_image=self._color,
-            forward_depth_image=self._depth,
+            color_image=color,
+            forward_depth_image=depth,
         )
         h, w = self.intrinsics.height, self.intrinsics.width
-        rgb = self._color.numpy()[0].view(np.uint8).reshape(h, w, 4)[..., :3].copy()
-        depth = self._depth.numpy()[0].astype(np.float32)
-        if noise is not None:
-            rgb, depth = noise.apply(rgb, depth, rng if rng is not None else np.random.default_rng())
-        return rgb, depth
+        rgb_all = color.numpy().view(np.uint8).reshape(len(cameras), h, w, 4)[..., :3]
+        depth_all = depth.numpy().astype(np.float32)
+        frames = []
+        for rgb, d in zip(rgb_all, depth_all):
+            rgb = np.ascontiguousarray(rgb)
+            if noise is not None:
+                rgb, d = noise.apply(rgb, d, rng if rng is not None else np.random.default_rng())
+            frames.append((rgb, d))
+        return frames
 
 
 def _matrix_to_quat_xyzw(r: np.ndarray) -> tuple[float, float, float, float]:
