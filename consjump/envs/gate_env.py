@@ -9,6 +9,7 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import torch
 import warp as wp
@@ -96,6 +97,16 @@ def load_high_level_policy(path: str | os.PathLike, device: str | torch.device =
 
 
 # -- the env ----------------------------------------------------------------------------------------------------
+class GateSource(Protocol):
+    """Where o_H's gate geometry comes from when it is not the ground truth (e.g. an onboard camera)."""
+
+    def inner_step(self, env: GateEnv) -> None:
+        """Called after every low-level step: the source may sense the state now."""
+
+    def observed_gate(self, env: GateEnv) -> wp.array:
+        """The gate (N, 6, as sim.gate) the next observation uses; worlds with episode_length 0 just reset."""
+
+
 class GateEnv:
     """rsl_rl VecEnv: observation groups "policy" (38, o_H) and "critic" (41); actions (v_x_cmd, w_z_cmd)."""
 
@@ -125,6 +136,9 @@ class GateEnv:
         self.inner_trace: dict[str, torch.Tensor] = {}
         self.on_inner_step: Callable[[GateEnv, int], None] | None = None
         """Called after every low-level step with (env, k): recorders read the simulator state at 50 Hz."""
+        self.gate_source: GateSource | None = None
+        """None: o_H sees the ground-truth gate (sim.gate); else the source's observed gate. Events, rewards and
+        episode ends always use the ground truth."""
         with wp.ScopedDevice(self.wp_device):
             self.done.fill_(1.0)
             self._reset_done(sample=True)
@@ -209,8 +223,9 @@ class GateEnv:
 
     def _observe(self) -> None:
         s = self.sim
+        gate = s.gate if self.gate_source is None else self.gate_source.observed_gate(self)
         wp.launch(ge.high_level_observations, self.num_envs, [
-            s.state_0.joint_q, s.state_0.joint_qd, s.nominal_q, s.gate, self.last_actions, self.policy_obs,
+            s.state_0.joint_q, s.state_0.joint_qd, s.nominal_q, gate, self.last_actions, self.policy_obs,
             self.critic_obs])
 
     def reset_with_gates(self, gates: torch.Tensor) -> TensorDict:
@@ -272,6 +287,8 @@ class GateEnv:
                     s.state_0.joint_q, s.state_0.joint_qd, s.torques, self.low.terminated, s.gate_contact_points,
                     s.all_feet_air, s.foot_pos_world, aliengo.FOOT_RADIUS, s.gate, self.low_dt, e.post_passage_s,
                     int(e.end_on_miss), self.prev_pos, self.energy, self.ep])
+                if self.gate_source is not None:
+                    self.gate_source.inner_step(self)
                 if self.cfg.record_inner_trace:
                     inner.append(self._snapshot())
                 if self.on_inner_step is not None:
