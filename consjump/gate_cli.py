@@ -8,7 +8,6 @@ from __future__ import annotations
 import argparse
 import datetime
 import os
-import sys
 
 from consjump.config import apply_overrides
 
@@ -43,14 +42,17 @@ def add_train_high_args(p: argparse.ArgumentParser) -> None:
 
 def run_train_high(args) -> int:
     from consjump.training.high_level import high_runner_cfg, train_high
-    from consjump.training.runs import apply_runner_overrides, resume_checkpoint
+    from consjump.training.runs import apply_runner_overrides, launch_ranks, resume_checkpoint
 
+    if (code := launch_ranks(args)) is not None:
+        return code
     cfg = _env_cfg(args, args.num_envs)
     resume_from = resume_checkpoint(args)
     runner_cfg = apply_runner_overrides(high_runner_cfg(), args.runner_set)
     run_dir = train_high(args.low, cfg, runner_cfg, args.max_iterations, log_root=args.log_root,
                          run_name=args.run_name, resume_from=resume_from)
-    print(f"run folder: {run_dir}")
+    if run_dir is not None:
+        print(f"run folder: {run_dir}")
     return 0
 
 
@@ -69,7 +71,11 @@ def add_eval_gate_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--device", default="cpu")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--perception", choices=PERCEPTION_MODES, default="ground-truth",
-                   help="gate geometry source; 'camera' is reserved for the perception issue")
+                   help="gate geometry in o_H: ground truth, or 'camera': the filtered RGB-D detector output "
+                        "(the suites then also run with ground truth, reported side by side)")
+    p.add_argument("--camera-set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="camera loop override with --perception camera, e.g. rate_hz=10, latency_s=0.1, width=320, "
+                        "height=240, noise=False, filter_cutoff_hz=None (see consjump.perception.loop)")
     p.add_argument("--out", default=None, help="report folder (default logs/eval/<date_time>_gate)")
     _add_set(p)
 
@@ -96,10 +102,13 @@ def run_eval_gate(args) -> int:
     from consjump.policy import load_low_level_policy
     from consjump.evaluation.gate_suites import SUITES, evaluate
 
+    camera = None
     if args.perception == "camera":
-        print("consjump eval gate: error: --perception camera is not implemented yet (reserved for the perception "
-              "issue); use the default ground-truth gate geometry", file=sys.stderr)
-        return 2
+        from consjump.perception.loop import CameraLoopConfig
+
+        camera = apply_overrides(CameraLoopConfig(), args.camera_set)
+    elif args.camera_set:
+        raise ValueError("--camera-set needs --perception camera")
     if args.episodes <= 0 or args.num_envs <= 0:
         raise ValueError(f"--episodes and --num-envs must be positive, got {args.episodes}, {args.num_envs}")
     suites = args.suite or list(SUITES)
@@ -112,15 +121,39 @@ def run_eval_gate(args) -> int:
     env = GateEnv(cfg, low)
     out = args.out or os.path.join(EVAL_ROOT, datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S") + "_gate")
     report = evaluate(env, high, suites, args.episodes, args.seed, out, perception=args.perception,
-                      meta={"checkpoint": os.path.abspath(args.checkpoint), "low": os.path.abspath(low_path)})
-    for name, s in report["suites"].items():
+                      meta={"checkpoint": os.path.abspath(args.checkpoint), "low": os.path.abspath(low_path)},
+                      camera=camera)
+    if "ground_truth" in report:
+        print("ground-truth gate:")
+        _print_suites(report["ground_truth"]["suites"])
+        print(f"camera gate ({report['perception']['renderer']}):")
+    _print_suites(report["suites"])
+    if "perception" in report:
+        _print_perception(report["perception"])
+    print(f"report: {os.path.join(out, 'report.json')}")
+    return 0
+
+
+def _print_suites(suites: dict) -> None:
+    for name, s in suites.items():
         mean_col = s["mean_collisions"] or 0.0
         air = s["mean_airborne_time"] or 0.0
         print(f"{name:8s} success {s['successes']}/{s['episodes']} ({100 * s['success_rate']:.1f}%), "
               f"collisions/episode {mean_col:.2f}, airborne {air:.2f} s, falls {s['falls']}, misses {s['misses']}, "
               f"timeouts {s['timeouts']}")
-    print(f"report: {os.path.join(out, 'report.json')}")
-    return 0
+
+
+def _print_perception(p: dict) -> None:
+    def fmt(value, scale=1.0, unit=""):
+        return "n/a" if value is None else f"{scale * value:.1f}{unit}"
+
+    print(f"perception: detection rate {fmt(p['detection_rate'], 100, '%')} of {p['frames_gate_ahead']} frames "
+          f"with the gate ahead; fallback gate in {fmt(p['fallback_rate'], 100, '%')} of "
+          f"{p['observations_gate_ahead']} observations; centre error {fmt(p['centre_err_mean_m'], 100, ' cm')} "
+          f"(p95 {fmt(p['centre_err_p95_m'], 100, ' cm')}), l_in {fmt(p['l_in_err_mean_abs_m'], 100, ' cm')}, "
+          f"l_out {fmt(p['l_out_err_mean_abs_m'], 100, ' cm')}; estimate age {fmt(p['mean_estimate_age_s'], 1e3, ' ms')}"
+          f"; per camera update ({p['views_per_update']} views) render {fmt(p['render_ms_per_update'], 1, ' ms')}, "
+          f"detect {fmt(p['detect_ms_per_update'], 1, ' ms')}")
 
 
 # -- demo ---------------------------------------------------------------------------------------------------------

@@ -256,12 +256,6 @@ def test_cli_train_high_with_missing_low_checkpoint(tmp_path):
     assert not os.listdir(tmp_path)  # no run folder for a run that never started
 
 
-def test_cli_eval_camera_perception_is_reserved(capsys, tmp_path):
-    args = _parser().parse_args(["eval-gate", str(tmp_path / "x.pt"), "--perception", "camera"])
-    assert args.func(args) == 2
-    assert "not implemented yet" in capsys.readouterr().err
-
-
 def test_cli_demo_names_the_missing_shipped_policy(tmp_path, low_ckpt):
     args = _parser().parse_args(["demo", "--low", str(low_ckpt), "--high", str(tmp_path / "high.pt")])
     with pytest.raises(FileNotFoundError, match="high-level policy not found: .*high.pt"):
@@ -302,5 +296,3 @@ def test_evaluate_writes_report_and_plots(spy_env, tmp_path):
                             "peak_speed", "min_clearance"}
     assert "height_take_off_distance.png" in report["plots"]
     assert all((tmp_path / name).is_file() for name in report["plots"])
-    with pytest.raises(NotImplementedError, match="reserved for the perception issue"):
-        evaluate(env, None, ["random"], 1, seed=0, out_dir=tmp_path, perception="camera")

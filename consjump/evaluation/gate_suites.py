@@ -22,6 +22,7 @@ import torch
 from consjump.config import GateConfig
 from consjump.envs.gate_env import STAT_NAMES, GateEnv
 from consjump.perception.image_io import write_json, write_png
+from consjump.perception.loop import CameraGateSource, CameraLoopConfig
 from consjump.perception.plotting import line_chart
 
 SUITES = ("random", "lateral", "height", "moving")
@@ -248,27 +249,53 @@ def _json_safe(x):
     return x
 
 
-def evaluate(env: GateEnv, policy, suites: list[str], episodes: int, seed: int, out_dir: str | Path,
-             perception: str = "ground-truth", meta: dict | None = None) -> dict:
-    """Run the suites and write report.json plus plots into out_dir; returns the report."""
-    if perception not in PERCEPTION_MODES:
-        raise ValueError(f"unknown perception mode {perception!r}; known: {', '.join(PERCEPTION_MODES)}")
-    if perception == "camera":
-        raise NotImplementedError("--perception camera is reserved for the perception issue (consjump.perception "
-                                  "must feed filtered gate estimates into o_H); use the default ground-truth")
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    specs = [build_suite(name, env.cfg.low.gate, episodes, seed) for name in suites]
-    env.cfg.record_inner_trace = True  # the trace plots need the 50 Hz states
+def _run_suites(env: GateEnv, policy, specs: list[SuiteSpec], out_dir: Path) -> dict:
     rows, traces = [], {}
     for spec in specs:
         suite_rows, suite_traces = run_suite(env, policy, spec)
         rows += suite_rows
         traces[spec.name] = suite_traces
-    report = {"meta": {**(meta or {}), "seed": seed, "perception": perception, "num_envs": env.num_envs,
-                       "episodes_per_suite": episodes},
-              "suites": {s.name: summarise([r for r in rows if r["suite"] == s.name]) for s in specs},
-              "overall": summarise(rows), "episodes": rows}
-    report["plots"] = write_plots(out_dir, rows, traces)
+    return {"suites": {s.name: summarise([r for r in rows if r["suite"] == s.name]) for s in specs},
+            "overall": summarise(rows), "episodes": rows, "plots": write_plots(out_dir, rows, traces)}
+
+
+def _side_by_side(runs: dict[str, dict]) -> dict:
+    """Success and collisions of each suite (and overall) per gate source."""
+    keys = ("success_rate", "successes", "episodes", "mean_collisions")
+    names = [*next(iter(runs.values()))["suites"], "overall"]
+    return {name: {mode: {k: (run["overall"] if name == "overall" else run["suites"][name])[k] for k in keys}
+                   for mode, run in runs.items()} for name in names}
+
+
+def evaluate(env: GateEnv, policy, suites: list[str], episodes: int, seed: int, out_dir: str | Path,
+             perception: str = "ground-truth", meta: dict | None = None, camera=None) -> dict:
+    """Run the suites and write report.json plus plots into out_dir; returns the report. With perception "camera"
+    the suites run twice, with the ground-truth gate (plots in out_dir/ground-truth) and with the camera's
+    filtered estimate in o_H (a CameraLoopConfig, default if None); the report then holds both side by side and
+    the perception statistics."""
+    if perception not in PERCEPTION_MODES:
+        raise ValueError(f"unknown perception mode {perception!r}; known: {', '.join(PERCEPTION_MODES)}")
+    if camera is not None and perception != "camera":
+        raise ValueError("a camera configuration needs perception='camera'")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    specs = [build_suite(name, env.cfg.low.gate, episodes, seed) for name in suites]
+    env.cfg.record_inner_trace = True  # the trace plots need the 50 Hz states
+    meta = {**(meta or {}), "seed": seed, "perception": perception, "num_envs": env.num_envs,
+            "episodes_per_suite": episodes}
+    if perception == "ground-truth":
+        report = {"meta": meta, **_run_suites(env, policy, specs, out_dir)}
+    else:
+        camera = camera or CameraLoopConfig()
+        camera.validate(env.low_dt)  # before the ground-truth run, not after it
+        truth = _run_suites(env, policy, specs, out_dir / "ground-truth")
+        source = CameraGateSource(env, camera)
+        env.gate_source = source
+        try:
+            seen = _run_suites(env, policy, specs, out_dir)
+        finally:
+            env.gate_source = None
+        report = {"meta": meta, **seen, "side_by_side": _side_by_side({"ground-truth": truth, "camera": seen}),
+                  "perception": source.stats(), "ground_truth": truth}
     write_json(out_dir / "report.json", _json_safe(report))
     return report
