@@ -3,6 +3,7 @@
 rsl_rl 5.5.1's ``OnPolicyRunner.save`` calls ``torch.save`` straight onto the target path (a crash or Ctrl-C mid-write
 leaves a truncated ``model_<it>.pt``), and its ``load`` unpickles with ``weights_only=False`` and fails deep inside
 ``load_state_dict`` when the observation layout changed. ``AtomicOnPolicyRunner`` fixes both without forking rsl_rl.
+It also lets CPU ranks train together (gloo): rsl_rl's multi-GPU setup only knows NCCL on cuda:<LOCAL_RANK>.
 """
 
 from __future__ import annotations
@@ -61,7 +62,28 @@ def load_checkpoint(
 
 
 class AtomicOnPolicyRunner(OnPolicyRunner):
-    """OnPolicyRunner with atomic saves and weights-only, size-checked loads; training is rsl_rl's own."""
+    """OnPolicyRunner with atomic saves, weights-only, size-checked loads and CPU ranks; training is rsl_rl's own."""
+
+    def _configure_multi_gpu(self) -> None:
+        """rsl_rl's setup for CUDA devices (NCCL); on CPU, the same rank settings over a gloo group.
+
+        rsl_rl hard-codes NCCL and cuda:<LOCAL_RANK>, which leaves multi-process runs untestable without GPUs. Its
+        PPO, normalisers and logger then behave as on GPUs: they only use torch.distributed and these fields.
+        """
+        world_size = int(os.getenv("WORLD_SIZE", "1"))
+        if torch.device(self.device).type != "cpu" or world_size == 1:
+            super()._configure_multi_gpu()
+            return
+        self.gpu_world_size = world_size
+        self.is_distributed = True
+        self.gpu_local_rank = int(os.environ["LOCAL_RANK"])
+        self.gpu_global_rank = int(os.environ["RANK"])
+        self.cfg["multi_gpu"] = {
+            "global_rank": self.gpu_global_rank,
+            "local_rank": self.gpu_local_rank,
+            "world_size": self.gpu_world_size,
+        }
+        torch.distributed.init_process_group(backend="gloo", rank=self.gpu_global_rank, world_size=world_size)
 
     def save(self, path: str, infos: dict | None = None) -> None:
         """Same contents as OnPolicyRunner.save, written atomically."""

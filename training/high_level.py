@@ -14,8 +14,7 @@ from consjump.envs.gate_env import GateEnv, GateEnvConfig, torch_device
 from consjump.policy import load_low_level_policy
 from consjump.training.checkpoints import AtomicOnPolicyRunner
 from consjump.training.ppo_cfg import ppo_runner_cfg
-from consjump.atomic import write_json
-from consjump.training.runs import learn, make_run_dir
+from consjump.training.runs import learn, start_run_dir
 
 LOG_ROOT = os.path.join("logs", "high")
 
@@ -34,9 +33,9 @@ def train_high(
     log_root: str = LOG_ROOT,
     run_name: str = "",
     resume_from: str | None = None,
-) -> str:
-    """Train (or resume from a checkpoint into a new run folder); returns the run folder. Ctrl-C saves
-    model_<it>.pt of the iteration reached before it stops."""
+) -> str | None:
+    """Train (or resume from a checkpoint into a new run folder); returns the run folder (None on ranks > 0 of a
+    multi-GPU run, which write nothing). Ctrl-C saves model_<it>.pt of the iteration reached before it stops."""
     if max_iterations <= 0:
         raise ValueError(f"--max-iterations must be positive, got {max_iterations}")
     if resume_from is not None and not os.path.isfile(resume_from):
@@ -45,12 +44,11 @@ def train_high(
     low_policy = load_low_level_policy(low_checkpoint, device=torch_device(device))
     torch.manual_seed(env_cfg.low.sim.seed)
     env = GateEnv(env_cfg, low_policy)
-    run_dir = make_run_dir(log_root, run_name)
     runner_cfg = copy.deepcopy(runner_cfg)
-    write_json(os.path.join(run_dir, "config.json"),
-               {"env": dataclasses.asdict(env.cfg), "runner": runner_cfg,
-                "low_checkpoint": os.path.abspath(low_checkpoint), "resumed_from": resume_from,
-                "max_iterations": max_iterations})
+    run_dir = start_run_dir(log_root, run_name,
+                            {"env": dataclasses.asdict(env.cfg), "runner": runner_cfg,
+                             "low_checkpoint": os.path.abspath(low_checkpoint), "resumed_from": resume_from,
+                             "max_iterations": max_iterations})
     runner = AtomicOnPolicyRunner(env, runner_cfg, log_dir=run_dir, device=str(env.device))
     learn(runner, run_dir, max_iterations, resume_from)
     return run_dir

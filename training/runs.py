@@ -1,7 +1,13 @@
-"""Run folders, resume resolution, config dumps and Ctrl-C-safe learning, shared by every trainer.
+"""Run folders, resume resolution, config dumps, Ctrl-C-safe learning and multi-GPU launching, shared by every
+trainer.
 
 Layout, as legged_gym users expect: logs/<task>/<YYYY-mm-dd_HH-MM-SS>_<name>/ with model_<it>.pt,
-config.json (the resolved configs) and TensorBoard events."""
+config.json (the resolved configs) and TensorBoard events.
+
+Multi-GPU: ``--gpus K`` re-runs the command through torchrun as K processes, one per CUDA device; launching with
+``torchrun --nproc_per_node K -m consjump train ...`` directly works the same way. rsl_rl's runner then joins the
+torch.distributed group (WORLD_SIZE, RANK, LOCAL_RANK from torchrun) and averages the gradients; only rank 0 writes
+the run folder."""
 
 from __future__ import annotations
 
@@ -9,7 +15,10 @@ import datetime
 import glob
 import os
 import re
+import subprocess
+import sys
 
+from consjump.atomic import write_json
 from consjump.config import parse_override
 
 
@@ -35,6 +44,18 @@ def make_run_dir(root: str, name: str) -> str:
     return run_dir
 
 
+def start_run_dir(root: str, name: str, config: dict) -> str | None:
+    """On rank 0 (and in single-process runs): a new run folder with config.json (config plus the world size).
+
+    Other ranks get None and write nothing: passed as the runner's log_dir, None also keeps rsl_rl's logger from
+    writing TensorBoard events, git diffs and checkpoints there (it skips those on non-zero ranks anyway)."""
+    if int(os.getenv("RANK", "0")) != 0:
+        return None
+    run_dir = make_run_dir(root, name)
+    write_json(os.path.join(run_dir, "config.json"), {**config, "world_size": int(os.getenv("WORLD_SIZE", "1"))})
+    return run_dir
+
+
 def _models(run: str) -> list[tuple[int, str]]:
     return [(int(m.group(1)), p) for p in glob.glob(os.path.join(run, "model_*.pt"))
             if (m := re.fullmatch(r"model_(\d+)\.pt", os.path.basename(p)))]
@@ -55,14 +76,17 @@ def latest_checkpoint(root: str, load_run: str | None = None) -> str:
     raise FileNotFoundError(f"--resume: no run with a model_<it>.pt under {root}")
 
 
-def learn(runner, run_dir: str, iterations: int, resume_from: str | None) -> None:
-    """runner.learn with resume (the loaded iteration is not repeated) and a checkpoint on Ctrl-C."""
+def learn(runner, run_dir: str | None, iterations: int, resume_from: str | None) -> None:
+    """runner.learn with resume (the loaded iteration is not repeated) and a checkpoint on Ctrl-C into run_dir (rank
+    0's; None on the other ranks, which stop without saving). Every rank loads resume_from, so all start alike."""
     if resume_from is not None:
         runner.load(resume_from)
         runner.current_learning_iteration += 1
     try:
         runner.learn(num_learning_iterations=iterations)
     except KeyboardInterrupt:
+        if run_dir is None:
+            return
         path = os.path.join(run_dir, f"model_{runner.current_learning_iteration}.pt")
         runner.save(path)
         print(f"\ninterrupted: saved {path}")
@@ -70,8 +94,11 @@ def learn(runner, run_dir: str, iterations: int, resume_from: str | None) -> Non
 
 def add_common_train_args(p, log_root: str, set_help: str) -> None:
     """The flags every `consjump train` task takes, named as legged_gym users expect."""
-    p.add_argument("--num-envs", type=int, default=16)
+    p.add_argument("--num-envs", type=int, default=16, help="simulated worlds (per process with --gpus)")
     p.add_argument("--device", default="cpu")
+    p.add_argument("--gpus", type=int, default=1,
+                   help="train on K CUDA devices, one process each on cuda:<rank> with its own --num-envs worlds and "
+                        "seed --seed + rank, launched through torchrun (--device is then cuda)")
     p.add_argument("--max-iterations", type=int, default=10)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--resume", action="store_true", help="continue from the newest run's last checkpoint")
@@ -90,3 +117,63 @@ def resume_checkpoint(args) -> str | None:
     if args.checkpoint is None and args.resume:
         return latest_checkpoint(args.log_root, args.load_run)
     return args.checkpoint
+
+
+def launch_ranks(args) -> int | None:
+    """Multi-GPU entry of every trainer; call it before anything reads args.device or args.seed.
+
+    Single process (no torchrun world, --gpus 1): returns None, args unchanged. --gpus K > 1 outside a world: runs
+    this process's command line again through torchrun as K processes and returns torchrun's exit code. Inside a
+    world (from --gpus, or a direct ``torchrun --nproc_per_node K -m consjump train ...``): gives this rank its
+    device (cuda:<LOCAL_RANK>; CPU ranks, which rsl_rl's runner joins over gloo, stay on cpu) and seed
+    (--seed + RANK, so the ranks' worlds differ), turns NVLink multicast off for NCCL, and returns None.
+    """
+    if args.gpus < 1:
+        raise ValueError(f"--gpus must be positive, got {args.gpus}")
+    world_size = int(os.getenv("WORLD_SIZE", "1"))
+    if world_size > 1:
+        _join_world(args, world_size)
+        return None
+    if args.gpus == 1:
+        return None
+    return _relaunch_through_torchrun(args.gpus)
+
+
+def _relaunch_through_torchrun(num_gpus: int) -> int:
+    """`torchrun --standalone --nproc_per_node K -m consjump <this command line> --device cuda`, waited for."""
+    import torch
+
+    visible = torch.cuda.device_count()
+    if num_gpus > visible:
+        shown = os.getenv("CUDA_VISIBLE_DEVICES")
+        raise ValueError(f"--gpus {num_gpus}: only {visible} CUDA device(s) visible"
+                         + (f" (CUDA_VISIBLE_DEVICES={shown})" if shown is not None else ""))
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", f"--nproc_per_node={num_gpus}",
+           "-m", "consjump", *sys.argv[1:], "--device", "cuda"]
+    with subprocess.Popen(cmd) as proc:
+        while True:
+            try:
+                return proc.wait()
+            except KeyboardInterrupt:
+                # torchrun got the same Ctrl-C and passes it to the ranks; rank 0 saves a checkpoint, then all exit.
+                continue
+
+
+def _join_world(args, world_size: int) -> None:
+    """This rank's device and seed on args; NCCL_NVLS_ENABLE=0 before rsl_rl's runner starts NCCL."""
+    if args.gpus not in (1, world_size):
+        raise ValueError(f"--gpus {args.gpus} inside a torchrun world of {world_size} processes: leave --gpus out "
+                         "when launching with torchrun (its --nproc_per_node sets the number of processes)")
+    rank, local_rank = int(os.environ["RANK"]), int(os.environ["LOCAL_RANK"])
+    if args.device.startswith("cuda"):
+        import torch
+
+        visible = torch.cuda.device_count()
+        if local_rank >= visible:
+            raise ValueError(f"local rank {local_rank} has no CUDA device: {visible} visible")
+        args.device = f"cuda:{local_rank}"
+    elif args.device != "cpu":
+        raise ValueError(f"--device {args.device!r}: multi-process training runs on cuda or cpu")
+    # NVLink multicast (NVLS) can put shared GPUs out of service; NCCL reads this when rsl_rl creates the group.
+    os.environ["NCCL_NVLS_ENABLE"] = "0"
+    args.seed += rank
