@@ -78,6 +78,9 @@ class AMPConfig:
     """Pairs per discriminator step, policy and reference each; None: PPO's mini-batch size."""
     save_replay_buffer: bool = True
     """Store the replay buffer in checkpoints (exact resume). Full at 1e6 x 43 pairs it adds ~344 MB a file."""
+    save_discriminator_optimizer: bool = True
+    """Store the discriminator's Adam state in checkpoints (exact resume). Its two moments per weight triple the
+    discriminator's share of a file; without them a resume restarts Adam's moments, weights and normaliser kept."""
 
 
 class AMPPPO(PPO):
@@ -238,10 +241,12 @@ class AMPPPO(PPO):
         self.discriminator.eval()
 
     def save(self) -> dict:
-        """PPO's entries plus amp_discriminator_state_dict, amp_optimizer_state_dict and amp_replay_buffer."""
+        """PPO's entries plus amp_discriminator_state_dict, amp_optimizer_state_dict and amp_replay_buffer (the last
+        two as the config's save_* switches say)."""
         saved = super().save()
         saved["amp_discriminator_state_dict"] = self.discriminator.state_dict()
-        saved["amp_optimizer_state_dict"] = self.discriminator_optimizer.state_dict()
+        if self.amp_cfg.save_discriminator_optimizer:
+            saved["amp_optimizer_state_dict"] = self.discriminator_optimizer.state_dict()
         if self.amp_cfg.save_replay_buffer:
             saved["amp_replay_buffer"] = self.replay_buffer.state_dict()
         return saved
@@ -249,18 +254,19 @@ class AMPPPO(PPO):
     def load(self, loaded_dict: dict, load_cfg: dict | None, strict: bool) -> bool:
         """PPO's load; the AMP state too unless load_cfg is given without ``"amp": True``.
 
-        A checkpoint saved without the replay buffer leaves the buffer as it is (empty on a fresh run).
+        A checkpoint saved without the replay buffer or the discriminator's optimiser state leaves those as they are
+        (empty buffer, fresh Adam moments on a new run).
         """
         load_iteration = super().load(loaded_dict, load_cfg, strict)
         if load_cfg is None or load_cfg.get("amp"):
-            missing = [k for k in ("amp_discriminator_state_dict", "amp_optimizer_state_dict") if k not in loaded_dict]
-            if missing:
+            if "amp_discriminator_state_dict" not in loaded_dict:
                 raise ValueError(
-                    f"Checkpoint has no AMP state (missing {missing}); to load only the PPO part pass a load_cfg "
-                    "without 'amp'."
+                    "Checkpoint has no AMP state (missing amp_discriminator_state_dict); to load only the PPO part "
+                    "pass a load_cfg without 'amp'."
                 )
             self.discriminator.load_state_dict(loaded_dict["amp_discriminator_state_dict"], strict=strict)
-            self.discriminator_optimizer.load_state_dict(loaded_dict["amp_optimizer_state_dict"])
+            if "amp_optimizer_state_dict" in loaded_dict:
+                self.discriminator_optimizer.load_state_dict(loaded_dict["amp_optimizer_state_dict"])
             if "amp_replay_buffer" in loaded_dict:
                 self.replay_buffer.load_state_dict(loaded_dict["amp_replay_buffer"])
         return load_iteration
