@@ -65,7 +65,7 @@ class CommandConfig:
 class RewardConfig:
     weights: dict[str, float] = field(default_factory=lambda: {name: w for name, _, w in TERMS})
     task_ratio: float = 0.8
-    style_ratio: float = 0.2
+    style_ratio: float = 0.2  # applied by AMPPPO (training.amp) to the discriminator's style reward
     reg_ratio: float = 0.5
     tracking_sharpness: float = 4.0  # the 4 in exp(-4 |error|^2)
 

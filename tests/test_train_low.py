@@ -16,7 +16,7 @@ def first_run(tmp_path_factory):
     root = str(tmp_path_factory.mktemp("logs"))
     torch.set_num_threads(1)
     args = ["train", "low", "--num-envs", "8", "--max-iterations", "2", "--log-root", root, "--run-name", "a",
-            "--runner-set", "save_interval=1"]
+            "--runner-set", "save_interval=1", "--set", "rewards.style_ratio=0.3"]
     assert main(args) == 0
     (run,) = glob.glob(os.path.join(root, "*_a"))
     return root, run
@@ -30,7 +30,7 @@ def test_run_folder_has_checkpoints_config_and_events(first_run):
     cfg = json.load(open(os.path.join(run, "config.json")))
     assert cfg["env"]["sim"]["num_envs"] == 8 and cfg["motions"] == "built-in"
     assert "jump_2.2" in cfg["motion_clips"]
-    assert cfg["runner"]["algorithm"]["amp_cfg"]["style_reward_coef"] == cfg["env"]["rewards"]["style_ratio"] == 0.2
+    assert cfg["runner"]["algorithm"]["amp_cfg"]["style_reward_coef"] == cfg["env"]["rewards"]["style_ratio"] == 0.3
     ckpt = load_checkpoint(os.path.join(run, "model_1.pt"), {"actor": 45, "critic": 48, "amp": 43})
     assert ckpt["iter"] == 1 and "amp_discriminator_state_dict" in ckpt
     # kept out of checkpoints for size: the replay buffer refills and the discriminator's Adam moments restart

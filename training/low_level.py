@@ -48,6 +48,8 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
     library = MotionLibrary.load(motions, device=env.device, seed=env_cfg.sim.seed)
     env.set_reference_init(library.sample_frames, reference_init, seed=env_cfg.sim.seed)
     runner_cfg = copy.deepcopy(runner_cfg)
+    # a_S lives in the env config with a_T and a_R; the env returns a_T task + a_R regularisation, AMPPPO adds it
+    runner_cfg["algorithm"]["amp_cfg"]["style_reward_coef"] = env_cfg.rewards.style_ratio
     run_dir = start_run_dir(log_root, run_name,
                             {"env": dataclasses.asdict(env_cfg), "runner": runner_cfg, "motions": motions or "built-in",
                              "motion_clips": library.names, "reference_init": reference_init,
