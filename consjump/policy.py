@@ -24,18 +24,21 @@ NORMALIZER_EPS = 1.0e-2
 
 
 class MLPActor(torch.nn.Module):
-    """rsl_rl MLPModel's deterministic path: (obs - mean) / (std + eps), then the ELU MLP.
+    """rsl_rl MLPModel's deterministic path: (obs - mean) / (std + eps), then the MLP (ELU unless told otherwise,
+    by rsl_rl's activation name: the state dict does not record it).
 
     Without a normaliser mean is 0 and the denominator 1, so one branch-free graph scripts and exports to ONNX.
     """
 
-    def __init__(self, layer_shapes: list[tuple[int, int]]):
+    def __init__(self, layer_shapes: list[tuple[int, int]], activation: str = "elu"):
         super().__init__()
+        from rsl_rl.utils import resolve_nn_activation
+
         layers: list[torch.nn.Module] = []
         for i, (out_dim, in_dim) in enumerate(layer_shapes):
             layers.append(torch.nn.Linear(in_dim, out_dim))
             if i < len(layer_shapes) - 1:
-                layers.append(torch.nn.ELU())
+                layers.append(resolve_nn_activation(activation))
         self.mlp = torch.nn.Sequential(*layers)
         in_dim = layer_shapes[0][1]
         self.register_buffer("obs_mean", torch.zeros(1, in_dim))
@@ -63,19 +66,20 @@ def untrained_low_level_policy(seed: int = 0, device: str | torch.device = "cpu"
     return actor.to(device).eval()
 
 
-def actor_from_state_dict(state: dict, source: str, num_actions: int) -> MLPActor:
+def actor_from_state_dict(state: dict, source: str, num_actions: int | None, activation: str = "elu") -> MLPActor:
     """MLPActor from an rsl_rl MLPModel state dict (``mlp.<i>.weight/bias``, optional ``obs_normalizer._mean/_std``).
 
     Only heads whose MLP output is the action mean (GaussianDistribution, state-independent std) are supported.
+    num_actions None skips the output check, for callers that word their own.
     """
     indices = sorted(int(k.split(".")[1]) for k in state if k.startswith("mlp.") and k.endswith(".weight"))
     if not indices:
         raise ValueError(f"{source}: actor_state_dict has no 'mlp.<i>.weight' entries: not an rsl_rl MLP actor")
     shapes = [tuple(state[f"mlp.{i}.weight"].shape) for i in indices]
-    if shapes[-1][0] != num_actions:
+    if num_actions is not None and shapes[-1][0] != num_actions:
         raise ValueError(f"{source}: the actor outputs {shapes[-1][0]} values, expected {num_actions} actions "
                          f"(a non-Gaussian output head is not supported)")
-    actor = MLPActor(shapes)
+    actor = MLPActor(shapes, activation)
     with torch.no_grad():
         linear = [m for m in actor.mlp if isinstance(m, torch.nn.Linear)]
         for layer, i in zip(linear, indices):

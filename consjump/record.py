@@ -33,33 +33,18 @@ def random_policy(num_actions: int, seed: int, scale: float = 1.0) -> ActionSour
 
 def checkpoint_policy(path: str | Path, num_actions: int, obs_dim: int, activation: str = "elu") -> ActionSource:
     """The deterministic actor of an rsl_rl checkpoint (MLP + optional observation normaliser) on the `policy`
-    observation group; rebuilt from the state dict alone, so only the activation must be given."""
+    observation group, run on the CPU; rebuilt from the state dict alone, so only the activation must be given."""
+    from consjump.policy import actor_from_state_dict
     from consjump.training.checkpoints import load_checkpoint
-    from rsl_rl.utils import resolve_nn_activation
 
     ckpt = load_checkpoint(path, {"actor": obs_dim}, map_location="cpu")
-    sd = ckpt["actor_state_dict"]
-    layer_ids = sorted(int(k.split(".")[1]) for k in sd if k.startswith("mlp.") and k.endswith(".weight"))
-    layers: list[torch.nn.Module] = []
-    for n, i in enumerate(layer_ids):
-        w, b = sd[f"mlp.{i}.weight"], sd[f"mlp.{i}.bias"]
-        lin = torch.nn.Linear(w.shape[1], w.shape[0])
-        lin.load_state_dict({"weight": w, "bias": b})
-        layers.append(lin)
-        if n < len(layer_ids) - 1:
-            layers.append(resolve_nn_activation(activation))
-    if layers[-1].out_features != num_actions:
-        raise ValueError(f"{path}: actor outputs {layers[-1].out_features} values, the env takes {num_actions}")
-    mlp = torch.nn.Sequential(*layers).eval()
-    mean, std = sd.get("obs_normalizer._mean"), sd.get("obs_normalizer._std")
-    eps = 1e-2  # rsl_rl EmpiricalNormalization's default
+    actor = actor_from_state_dict(ckpt["actor_state_dict"], str(path), None, activation)
+    if actor.num_actions != num_actions:
+        raise ValueError(f"{path}: actor outputs {actor.num_actions} values, the env takes {num_actions}")
 
     def act(obs) -> torch.Tensor:
-        x = obs["policy"].to(torch.float32).cpu()
-        if mean is not None:
-            x = (x - mean) / (std + eps)
         with torch.no_grad():
-            return mlp(x)
+            return actor(obs["policy"].to(torch.float32).cpu())
 
     return act
 
