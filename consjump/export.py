@@ -13,10 +13,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from consjump.atomic import atomic_path
+from consjump.atomic import atomic_path, write_json
 from consjump.config import LowLevelEnvConfig
 from consjump.kernels.observations import POLICY_DIM
-from consjump.perception.image_io import write_json
 from consjump.policy import MLPActor, actor_from_state_dict, is_torchscript
 from consjump.scenes import aliengo
 from consjump.training.checkpoints import load_checkpoint

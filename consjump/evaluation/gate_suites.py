@@ -19,9 +19,10 @@ import cv2
 import numpy as np
 import torch
 
+from consjump.atomic import write_json
 from consjump.config import GateConfig
 from consjump.envs.gate_env import STAT_NAMES, GateEnv
-from consjump.perception.image_io import write_json, write_png
+from consjump.perception.image_io import write_png
 from consjump.perception.loop import CameraGateSource, CameraLoopConfig
 from consjump.perception.plotting import line_chart
 

@@ -30,9 +30,10 @@ import numpy as np
 import torch
 import warp as wp
 
+from consjump.atomic import write_json
 from consjump.config import LowLevelEnvConfig, apply_overrides
 from consjump.envs.low_level import LowLevelEnv
-from consjump.perception.image_io import write_json, write_png
+from consjump.perception.image_io import write_png
 from consjump.perception.plotting import line_chart
 from consjump.scenes import aliengo
 
