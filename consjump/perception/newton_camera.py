@@ -141,7 +141,8 @@ class NewtonCamera:
             self.model.bvh_refit_shapes(state)
         transforms = wp.array(
             [wp.transform(wp.vec3(*map(float, c.position_w)),
-                          wp.quat(*_matrix_to_quat_xyzw(c.rotation_wc @ _OPTICAL_TO_NEWTON))) for c in cameras],
+                          wp.quat_from_matrix(wp.mat33(*(c.rotation_wc @ _OPTICAL_TO_NEWTON).ravel().tolist())))
+             for c in cameras],
             dtype=wp.transformf,
             device=self.model.device,
         )
@@ -164,22 +165,3 @@ class NewtonCamera:
             frames.append((rgb, d))
         return frames
 
-
-def _matrix_to_quat_xyzw(r: np.ndarray) -> tuple[float, float, float, float]:
-    """Quaternion (x, y, z, w) of a rotation matrix (Shepperd's method, stable for all rotations)."""
-    m = np.asarray(r, dtype=np.float64)
-    trace = np.trace(m)
-    if trace > 0.0:
-        s = 2.0 * np.sqrt(trace + 1.0)
-        q = ((m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s)
-    else:
-        i = int(np.argmax(np.diag(m)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
-        v = np.zeros(3)
-        v[i] = 0.25 * s
-        v[j] = (m[j, i] + m[i, j]) / s
-        v[k] = (m[k, i] + m[i, k]) / s
-        q = (*v, (m[k, j] - m[j, k]) / s)
-    q = np.asarray(q) / np.linalg.norm(q)
-    return tuple(float(v) for v in q)
