@@ -11,9 +11,10 @@ from consjump.perception.evaluation import RENDERERS, EvalConfig
 
 
 def _cmd_detect(args) -> int:
+    from consjump.atomic import write_json  # noqa: PLC0415
     from consjump.perception.camera import Camera, CameraIntrinsics  # noqa: PLC0415
     from consjump.perception.detector import GateDetector  # noqa: PLC0415
-    from consjump.perception.image_io import load_depth, load_intrinsics, load_rgb, write_json  # noqa: PLC0415
+    from consjump.perception.image_io import load_depth, load_intrinsics, load_rgb  # noqa: PLC0415
 
     try:
         rgb, depth = load_rgb(args.rgb), load_depth(args.depth)

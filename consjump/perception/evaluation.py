@@ -11,10 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
+from consjump.atomic import write_json
 from consjump.perception.camera import Camera, CameraIntrinsics
 from consjump.perception.detector import GateDetector
 from consjump.perception.gate_geometry import GateGeometry
-from consjump.perception.image_io import write_json, write_png
+from consjump.perception.image_io import write_png
 from consjump.perception.noise import SensorNoise
 from consjump.perception.plotting import line_chart
 from consjump.perception.synthetic import render_gate

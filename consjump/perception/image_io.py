@@ -1,5 +1,5 @@
-"""Reading RGB-D frames and intrinsics from disk and writing results atomically (temp file + os.replace), so a
-reader never sees half a file."""
+"""Reading RGB-D frames and intrinsics from disk, and writing PNGs atomically (consjump.atomic: temp file +
+os.replace), so a reader never sees half a file."""
 
 from __future__ import annotations
 
@@ -57,10 +57,6 @@ def load_intrinsics(path) -> CameraIntrinsics:
     if not isinstance(data, dict):
         raise ValueError(f"intrinsics file {path} must hold a JSON object")
     return CameraIntrinsics.from_dict(data)
-
-
-def write_json(path, data) -> Path:
-    return atomic.write_json(path, data)
 
 
 def write_png(path, rgb: np.ndarray) -> Path:
