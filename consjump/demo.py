@@ -5,14 +5,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from consjump.envs.gate_env import GateEnv, GateEnvConfig, load_high_level_policy, torch_device
 from consjump.evaluation.gate_suites import build_suite
 from consjump.kernels import gate_events as ge
 from consjump.policy import load_low_level_policy
-from consjump.rollout import EVENTS, ModelDescription, PolicyGroup, RolloutRecorder, sim_step_arrays
+from consjump.rollout import ModelDescription, PolicyGroup, RolloutRecorder, event_mask, sim_step_arrays
 
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_LOW = REPO / "checkpoints" / "low" / "policy.pt"
@@ -38,13 +37,10 @@ class _Recorder:
 
     def __call__(self, env: GateEnv, k: int) -> None:
         ep = env.ep_t
-        events = np.zeros(env.num_envs, np.uint8)
-        bits = {"passage": (ep[:, ge.PASSED] > self.prev[:, ge.PASSED]),
-                "gate_collision": torch.from_numpy(env.sim.gate_contact_points.numpy() > 0).to(ep.device),
-                "fall": (ep[:, ge.FELL] > self.prev[:, ge.FELL]),
-                "reset": (ep[:, ge.TIME] < self.prev[:, ge.TIME])}
-        for name, mask in bits.items():
-            events |= np.where(mask.cpu().numpy(), EVENTS[name], 0).astype(np.uint8)
+        events = event_mask({"passage": ep[:, ge.PASSED] > self.prev[:, ge.PASSED],
+                             "gate_collision": env.sim.gate_contact_points.numpy() > 0,
+                             "fall": ep[:, ge.FELL] > self.prev[:, ge.FELL],
+                             "reset": ep[:, ge.TIME] < self.prev[:, ge.TIME]})
         self.prev = ep.clone()
         self.rec.record_step(**sim_step_arrays(env.sim), command=env.low.commands_t, hl_action=env.actions_t,
                              reward_terms=env.terms_t, events=events)

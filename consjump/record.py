@@ -14,7 +14,7 @@ from typing import Callable, Mapping
 import numpy as np
 import torch
 
-from consjump.rollout import (EVENTS, ModelDescription, PolicyGroup, Rollout, RolloutRecorder, gate_passages,
+from consjump.rollout import (ModelDescription, PolicyGroup, Rollout, RolloutRecorder, event_mask, gate_passages,
                               sim_step_arrays)
 
 ActionSource = Callable[[object], torch.Tensor]
@@ -71,9 +71,8 @@ def _step_record(rec: RolloutRecorder, env, prev_base: np.ndarray | None) -> np.
     passage = np.zeros_like(done)
     if prev_base is not None and "gate" in arrays:
         passage = gate_passages(prev_base, base, arrays["gate"]) & ~done
-    flags = {"reset": done, "fall": fall, "timeout": done & ~fall, "passage": passage,
-             "gate_collision": env.sim.gate_contact_points.numpy() > 0}
-    events = np.bitwise_or.reduce([np.where(m, EVENTS[k], 0).astype(np.uint8) for k, m in flags.items()])
+    events = event_mask({"reset": done, "fall": fall, "timeout": done & ~fall, "passage": passage,
+                         "gate_collision": env.sim.gate_contact_points.numpy() > 0})
     rec.record_step(**arrays, command=env.commands_t, reward_terms=env.terms_t, events=events)
     return base
 

@@ -380,6 +380,15 @@ def sim_step_arrays(sim) -> dict[str, np.ndarray]:
     return out
 
 
+def event_mask(flags: dict[str, Any]) -> np.ndarray:
+    """One step's `events` (W,) u8: the OR of the `EVENTS` bit of every named flag over the worlds where its
+    boolean mask (W,), numpy or torch, is set."""
+    unknown = set(flags) - set(EVENTS)
+    if unknown:
+        raise ValueError(f"event_mask: unknown events {sorted(unknown)} (known: {sorted(EVENTS)})")
+    return np.bitwise_or.reduce([np.where(_to_numpy(m), EVENTS[k], 0).astype(np.uint8) for k, m in flags.items()])
+
+
 def gate_passages(prev_base: np.ndarray, base: np.ndarray, gate: np.ndarray) -> np.ndarray:
     """Worlds whose base crossed the gate plane (x = gate x, facing +x) inside the opening between two steps."""
     cx, cy, cz, l_in = gate[:, 0], gate[:, 1], gate[:, 2], gate[:, 4]

@@ -241,6 +241,16 @@ def test_events_passage_through_the_opening_only(recording):
     assert not (events[:, 0] & ro.EVENTS["fall"]).any()  # the zero policy stands
 
 
+def test_event_mask_ors_the_bits_of_the_set_flags():
+    import torch
+
+    events = ro.event_mask({"fall": np.array([True, False, False]), "reset": torch.tensor([True, True, False])})
+    assert events.dtype == np.uint8
+    assert events.tolist() == [4 | 16, 16, 0]
+    with pytest.raises(ValueError, match="unknown events \\['jump'\\]"):
+        ro.event_mask({"jump": np.array([True])})
+
+
 def test_checkpoint_policy_rebuilds_the_actor(tmp_path):
     import torch
     from tensordict import TensorDict
