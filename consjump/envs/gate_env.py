@@ -186,11 +186,9 @@ class GateEnv:
         self.terms_t = t(self.terms)
         self.ep_t = t(self.ep)
         self.ep_final_t = t(self.ep_final)
-        self.episode_sums_t = t(self.episode_sums)
         self.episode_sums_final_t = t(self.episode_sums_final)
         self.episode_length_buf = t(self.episode_length)
         self.gate_t = t(self.sim.gate)
-        self.energy_t = t(self.energy)
         self.shift_pending_t = t(self.shift_pending)
         self.obs = TensorDict({"policy": t(self.policy_obs), "critic": t(self.critic_obs)},
                               batch_size=[self.num_envs], device=self.device)
