@@ -94,21 +94,13 @@ def _clip(path, header, frames, joint_q, strict: bool) -> MotionClip:
     )
 
 
-def import_amp_for_hardware(path: str | os.PathLike, with_columns: bool = False, strict: bool = False):
-    """Read a 61-column file; with_columns also returns the file's own blocks (dict of arrays) for checks."""
-    header, frames = read_text_frames(path)
+def _amp_for_hardware(path, header: dict, frames: np.ndarray, strict: bool) -> MotionClip:
     if frames.shape[1] != AMP_HW_COLUMNS:
         raise MotionFormatError(str(path), f"has {frames.shape[1]} columns, expected {AMP_HW_COLUMNS}", 0)
-    clip = _clip(path, header, frames, frames[:, AMP_HW_BLOCKS["joint_q"]], strict)
-    if with_columns:
-        return clip, {k: frames[:, s] for k, s in AMP_HW_BLOCKS.items()}
-    return clip
+    return _clip(path, header, frames, frames[:, AMP_HW_BLOCKS["joint_q"]], strict)
 
 
-def import_motion_imitation(path: str | os.PathLike, leg_order=MOTION_IMITATION_LEG_ORDER,
-                            strict: bool = False) -> MotionClip:
-    """Read a 19-column file whose joint columns come in `leg_order` (leg names FL, FR, RL, RR)."""
-    header, frames = read_text_frames(path)
+def _motion_imitation(path, header: dict, frames: np.ndarray, leg_order, strict: bool) -> MotionClip:
     if frames.shape[1] != MOTION_IMITATION_COLUMNS:
         raise MotionFormatError(str(path), f"has {frames.shape[1]} columns, expected {MOTION_IMITATION_COLUMNS}", 0)
     leg_order = tuple(leg_order)
@@ -118,21 +110,38 @@ def import_motion_imitation(path: str | os.PathLike, leg_order=MOTION_IMITATION_
     return _clip(path, header, frames, frames[:, cols], strict)
 
 
+def import_amp_for_hardware(path: str | os.PathLike, with_columns: bool = False, strict: bool = False):
+    """Read a 61-column file; with_columns also returns the file's own blocks (dict of arrays) for checks."""
+    header, frames = read_text_frames(path)
+    clip = _amp_for_hardware(path, header, frames, strict)
+    if with_columns:
+        return clip, {k: frames[:, s] for k, s in AMP_HW_BLOCKS.items()}
+    return clip
+
+
+def import_motion_imitation(path: str | os.PathLike, leg_order=MOTION_IMITATION_LEG_ORDER,
+                            strict: bool = False) -> MotionClip:
+    """Read a 19-column file whose joint columns come in `leg_order` (leg names FL, FR, RL, RR)."""
+    header, frames = read_text_frames(path)
+    return _motion_imitation(path, header, frames, leg_order, strict)
+
+
 def import_file(path: str | os.PathLike, fmt: str = "auto", leg_order=MOTION_IMITATION_LEG_ORDER,
                 strict: bool = False) -> MotionClip:
-    """One clip from .npz (ours) or a text file; fmt 'auto' picks the text format by column count."""
+    """One clip from .npz (ours) or a text file; fmt 'auto' picks the text format by column count. The text is
+    parsed once: detecting the format and importing share the frames."""
     path = Path(path)
     if path.suffix == ".npz":
         return load_clip(path)
+    if fmt not in ("auto", "amp61", "mi19"):
+        raise ValueError(f"unknown motion format {fmt!r} (auto, amp61, mi19)")
+    header, frames = read_text_frames(path)
     if fmt == "auto":
-        _, frames = read_text_frames(path)
         fmt = {AMP_HW_COLUMNS: "amp61", MOTION_IMITATION_COLUMNS: "mi19"}.get(frames.shape[1], "")
         if not fmt:
             raise MotionFormatError(
                 str(path), f"has {frames.shape[1]} columns; known formats have {AMP_HW_COLUMNS} or "
                 f"{MOTION_IMITATION_COLUMNS}", 0)
     if fmt == "amp61":
-        return import_amp_for_hardware(path, strict=strict)
-    if fmt == "mi19":
-        return import_motion_imitation(path, leg_order, strict)
-    raise ValueError(f"unknown motion format {fmt!r} (auto, amp61, mi19)")
+        return _amp_for_hardware(path, header, frames, strict)
+    return _motion_imitation(path, header, frames, leg_order, strict)
