@@ -6,12 +6,9 @@ FileNotFoundError with a message naming the bad input (consjump.cli prints them)
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
 
 from consjump.config import apply_overrides
-
-EVAL_ROOT = os.path.join("logs", "eval")
 
 
 def _env_cfg(args, num_envs: int):
@@ -101,6 +98,7 @@ def run_eval_gate(args) -> int:
     from consjump.envs.gate_env import GateEnv, load_high_level_policy, torch_device
     from consjump.policy import load_low_level_policy
     from consjump.evaluation.gate_suites import SUITES, evaluate
+    from consjump.training.runs import default_eval_dir
 
     camera = None
     if args.perception == "camera":
@@ -119,7 +117,7 @@ def run_eval_gate(args) -> int:
     cfg = _env_cfg(args, args.num_envs)
     cfg.record_inner_trace = True
     env = GateEnv(cfg, low)
-    out = args.out or os.path.join(EVAL_ROOT, datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S") + "_gate")
+    out = args.out or default_eval_dir("gate")
     report = evaluate(env, high, suites, args.episodes, args.seed, out, perception=args.perception,
                       meta={"checkpoint": os.path.abspath(args.checkpoint), "low": os.path.abspath(low_path)},
                       camera=camera)

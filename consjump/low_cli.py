@@ -3,10 +3,7 @@
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
-
-EVAL_ROOT = os.path.join("logs", "eval")
 
 
 def add_eval_low_args(p: argparse.ArgumentParser) -> None:
@@ -30,10 +27,11 @@ def add_eval_low_args(p: argparse.ArgumentParser) -> None:
 
 def run_eval_low(args) -> int:
     from consjump.evaluation.low_level import LowEvalSuite, command_grid, evaluate_checkpoint
+    from consjump.training.runs import default_eval_dir
 
     suite = LowEvalSuite(v_x=command_grid(*args.v_x), w_z=command_grid(*args.w_z), trials=args.trials,
                          episode_s=args.episode_s, skip_s=args.skip_s, seed=args.seed)
-    out = args.out or os.path.join(EVAL_ROOT, datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S") + "_low")
+    out = args.out or default_eval_dir("low")
     report = evaluate_checkpoint(args.checkpoint, out, suite, device=args.device, overrides=args.set)
     s = report["summary"]
 

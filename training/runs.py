@@ -37,9 +37,22 @@ def apply_runner_overrides(cfg: dict, overrides: list[str]) -> dict:
     return cfg
 
 
-def make_run_dir(root: str, name: str) -> str:
+EVAL_ROOT = os.path.join("logs", "eval")
+
+
+def stamped_name(name: str) -> str:
+    """<YYYY-mm-dd_HH-MM-SS>_<name> (the stamp alone without a name): folder names that sort by creation time."""
     stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
-    run_dir = os.path.join(root, f"{stamp}_{name}" if name else stamp)
+    return f"{stamp}_{name}" if name else stamp
+
+
+def default_eval_dir(kind: str) -> str:
+    """logs/eval/<stamp>_<kind>: the report folder of `consjump eval <kind>` when --out is not given."""
+    return os.path.join(EVAL_ROOT, stamped_name(kind))
+
+
+def make_run_dir(root: str, name: str) -> str:
+    run_dir = os.path.join(root, stamped_name(name))
     os.makedirs(run_dir, exist_ok=False)
     return run_dir
 
