@@ -64,7 +64,9 @@ class MotionClip:
         self.root_quat = np.array(self.root_quat, dtype=np.float64)
         self.joint_q = np.array(self.joint_q, dtype=np.float64)
         self.tags = tuple(self.tags)
-        n = self.root_pos.shape[0] if self.root_pos.ndim == 2 else 0
+        if self.root_pos.ndim != 2:
+            raise MotionFormatError(src, f"root_pos has shape {self.root_pos.shape}, expected (frames, 3)")
+        n = self.root_pos.shape[0]
         if n == 0:
             raise MotionFormatError(src, "empty clip (no frames)")
         if n < 2:
