@@ -7,10 +7,10 @@ from pathlib import Path
 
 import torch
 
-from consjump.envs.gate_env import GateEnv, GateEnvConfig, load_high_level_policy, torch_device
+from consjump.envs.gate_env import GateEnv, GateEnvConfig, load_high_level_policy
 from consjump.evaluation.gate_suites import build_suite
 from consjump.kernels import gate_events as ge
-from consjump.policy import load_low_level_policy
+from consjump.policy import load_low_level_policy, torch_device
 from consjump.rollout import ModelDescription, PolicyGroup, RolloutRecorder, event_mask, sim_step_arrays
 
 REPO = Path(__file__).resolve().parent.parent

@@ -95,8 +95,8 @@ def resolve_low_checkpoint(checkpoint: str, low: str | None) -> str:
 
 
 def run_eval_gate(args) -> int:
-    from consjump.envs.gate_env import GateEnv, load_high_level_policy, torch_device
-    from consjump.policy import load_low_level_policy
+    from consjump.envs.gate_env import GateEnv, load_high_level_policy
+    from consjump.policy import load_low_level_policy, torch_device
     from consjump.evaluation.gate_suites import SUITES, evaluate
     from consjump.training.runs import default_eval_dir
 

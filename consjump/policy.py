@@ -91,6 +91,15 @@ def actor_from_state_dict(state: dict, source: str, num_actions: int | None, act
     return actor.eval()
 
 
+def torch_device(name: str) -> torch.device:
+    """The torch device of a Warp device name ("cpu", "cuda:0"), so policies load where the env runs."""
+    import warp as wp
+
+    from consjump.envs.sim import resolve_device
+
+    return wp.device_to_torch(resolve_device(name))
+
+
 def is_torchscript(path: str | os.PathLike) -> bool:
     """TorchScript archives hold compiled code (<name>/code/...); rsl_rl checkpoints are pickled dicts."""
     if not zipfile.is_zipfile(path):

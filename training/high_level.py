@@ -10,8 +10,8 @@ import os
 
 import torch
 
-from consjump.envs.gate_env import GateEnv, GateEnvConfig, torch_device
-from consjump.policy import load_low_level_policy
+from consjump.envs.gate_env import GateEnv, GateEnvConfig
+from consjump.policy import load_low_level_policy, torch_device
 from consjump.training.checkpoints import AtomicOnPolicyRunner
 from consjump.training.ppo_cfg import ppo_runner_cfg
 from consjump.training.runs import learn, start_run_dir

@@ -17,7 +17,6 @@ from tensordict import TensorDict
 
 from consjump.config import LowLevelEnvConfig
 from consjump.envs.low_level import LowLevelEnv
-from consjump.envs.sim import resolve_device
 from consjump.kernels import gate_events as ge
 from consjump.kernels.frames import COORDS_PER_WORLD, DOFS_PER_WORLD
 from consjump.kernels.resets import seed_rng
@@ -86,11 +85,6 @@ class GateEnvConfig:
 
 
 # -- policies at the boundary ----------------------------------------------------------------------------------
-def torch_device(name: str) -> torch.device:
-    """The torch device of a Warp device name ("cpu", "cuda:0"), so policies load where the env runs."""
-    return wp.device_to_torch(resolve_device(name))
-
-
 def load_high_level_policy(path: str | os.PathLike, device: str | torch.device = "cpu"):
     """A trained gate policy: o_H (N, 38) -> (v_x_cmd, w_z_cmd) (N, 2)."""
     return load_policy(path, ge.POLICY_DIM, ge.NUM_ACTIONS, "high-level", device)

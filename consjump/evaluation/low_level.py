@@ -441,11 +441,10 @@ def evaluate(env: LowLevelEnv, policy, suite: LowEvalSuite, out_dir: str | Path,
 def evaluate_checkpoint(checkpoint: str, out_dir: str | Path, suite: LowEvalSuite | None = None,
                         device: str = "cpu", overrides: list[str] = ()) -> dict:
     """Load a low-level policy (rsl_rl checkpoint or TorchScript export), build the suite env and evaluate."""
-    from consjump.envs.sim import resolve_device
-    from consjump.policy import load_low_level_policy
+    from consjump.policy import load_low_level_policy, torch_device
 
     suite = suite or LowEvalSuite()
-    policy = load_low_level_policy(checkpoint, device=wp.device_to_torch(resolve_device(device)))
+    policy = load_low_level_policy(checkpoint, device=torch_device(device))
     cfg = suite_env_config(suite, device, overrides)
     suite.validate(cfg.sim.control_dt)
     env = LowLevelEnv(cfg)
