@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 from consjump import amp_state
 from consjump.kinematics import foot_positions_base
 from consjump.motions import ik
-from consjump.motions.clip import MotionClip, MotionFormatError, atomic_write, load_clip
+from consjump.motions.clip import MotionClip, MotionFormatError, load_clip
 from consjump.motions.importers import import_file
 from consjump.motions.library import MotionLibrary
 from consjump.scenes import aliengo
@@ -120,17 +120,18 @@ def test_wrong_row_length_and_sign_flip(tmp_path):
     assert repaired.meta["quat_sign_fixes"] == [10]
 
 
-def test_failed_save_leaves_nothing(tmp_path):
+def test_failed_save_leaves_nothing(tmp_path, monkeypatch):
     clip = smooth_clip()
     path = clip.save(tmp_path / "ok.npz")
     before = path.read_bytes()
 
-    def half_then_fail(f):
+    def half_then_fail(f, **arrays):
         f.write(b"partial")
         raise OSError("disk full")
 
+    monkeypatch.setattr(np, "savez", half_then_fail)  # MotionClip.save itself fails half way through
     with pytest.raises(OSError, match="disk full"):
-        atomic_write(path, half_then_fail)
+        clip.save(path)
     assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["ok.npz"]
 
 
