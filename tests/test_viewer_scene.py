@@ -104,8 +104,17 @@ def test_bad_inputs_give_clear_errors(tmp_path):
 
 
 def test_capsule_and_cylinder_meshes_are_closed_and_outward():
-    for (verts, faces), r, hh in ((capsule_mesh(0.1, 0.2), 0.1, 0.2), (cylinder_mesh(0.1, 0.2), 0.1, 0.2)):
+    r, hh, n = 0.1, 0.2, 24  # n: the meshes' default segments
+    for kind, (verts, faces), top in (("capsule", capsule_mesh(r, hh), hh + r), ("cylinder", cylinder_mesh(r, hh), hh)):
+        edges = [(int(f[i]), int(f[(i + 1) % 3])) for f in faces for i in range(3)]
+        assert len(set(edges)) == len(edges)  # no directed edge twice ...
+        assert set(edges) == {(b, a) for a, b in edges}  # ... and each one's reverse present: closed, consistent
         a, b, c = (verts[faces[:, i]].astype(float) for i in range(3))
         volume = np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0
         assert volume > 0
-        assert verts[:, 2].max() == pytest.approx(hh + (r if len(verts) > 100 else 0.0), abs=1e-6)
+        prism = 0.5 * n * r * r * np.sin(2 * np.pi / n) * 2 * hh  # the n-gon prism between z = -hh and hh
+        if kind == "cylinder":
+            assert volume == pytest.approx(prism, rel=1e-5)
+        else:  # the prism plus two faceted hemispheres, each inside the true one
+            assert prism < volume < prism + 4.0 / 3.0 * np.pi * r**3
+        assert verts[:, 2].max() == pytest.approx(top, abs=1e-6)
