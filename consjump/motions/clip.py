@@ -29,6 +29,9 @@ SCHEMA = "consjump.motion"
 SCHEMA_VERSION = 1
 QUAT_NORM_TOL = 1e-3
 TAGS = ("pace", "trot", "canter", "jump", "turn")
+# Frame quantities that make up an AMP state, in consjump.amp_state's order; the clip and the library's sampler
+# both build states from this one list.
+AMP_STATE_KEYS = ("joint_q", "foot_pos_base", "base_lin_vel", "base_ang_vel", "joint_qd", "base_height")
 
 
 class MotionFormatError(ValueError):
@@ -149,11 +152,7 @@ class MotionClip:
 
     def amp_states(self) -> np.ndarray:
         """(T, 43) AMP states at the frames, in consjump.amp_state's layout."""
-        return np.concatenate(
-            [self.joint_q, self.foot_pos_base.reshape(-1, 12), self.base_lin_vel, self.base_ang_vel, self.joint_qd,
-             self.base_height[:, None]],
-            -1,
-        )
+        return np.concatenate([getattr(self, k).reshape(self.num_frames, -1) for k in AMP_STATE_KEYS], -1)
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the clip as schema-v1 .npz atomically (temp file in the same folder, then os.replace)."""

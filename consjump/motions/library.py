@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from consjump.motions.clip import MotionClip, MotionFormatError
+from consjump.motions.clip import AMP_STATE_KEYS, MotionClip, MotionFormatError
 from consjump.motions.importers import import_file
 
 CLIP_SUFFIXES = (".npz", ".txt", ".json")
@@ -90,8 +90,7 @@ class MotionLibrary:
     def amp_states_at(self, clip: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         """(n, 43) AMP states in consjump.amp_state's layout."""
         f = self.frames_at(clip, t)
-        return torch.cat([f["joint_q"], f["foot_pos_base"], f["base_lin_vel"], f["base_ang_vel"], f["joint_qd"],
-                          f["base_height"][:, None]], -1)
+        return torch.cat([f[k].reshape(len(f["clip"]), -1) for k in AMP_STATE_KEYS], -1)
 
     def sample_clips(self, n: int, generator: torch.Generator | None = None) -> torch.Tensor:
         return torch.multinomial(self.probabilities, n, replacement=True, generator=generator)
