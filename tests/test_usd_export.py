@@ -10,7 +10,7 @@ import pytest
 from pxr import Usd, UsdGeom
 
 from consjump import viewer_cli
-from consjump.rollout import RolloutError
+from consjump.rollout import Rollout, RolloutError
 from consjump.usd_export import export_usd
 from test_rollout_format import shared_recording
 
@@ -67,6 +67,24 @@ def test_shapes_gate_and_ground(stage):
     assert translate.GetNumTimeSamples() == 0  # the gate never moved: static
     np.testing.assert_allclose(translate.Get(), rollout["gate_bars"][0, 0, 0, :3], atol=1e-6)
     assert st.GetPrimAtPath("/World/Ground").GetTypeName() == "Plane"
+
+
+def test_a_moved_gate_is_held_until_the_step_before_the_move(tmp_path):
+    rollout, _, _ = shared_recording()
+    k = rollout.num_steps // 2
+    bars = rollout["gate_bars"].copy()
+    bars[k:, :, :, 1] += 0.5  # every gate moves 0.5 m sideways at step k, as at a reset
+    moved = Rollout(rollout.meta, {**rollout.arrays, "gate_bars": bars})
+    st = Usd.Stage.Open(str(export_usd(moved, tmp_path / "moved.usda")))
+    group = moved.policies[0]
+    w = group.worlds[0]
+    top = st.GetPrimAtPath(f"/World/{group.name}_w{w}/Gate/top")
+    translate = UsdGeom.Xformable(top).GetOrderedXformOps()[0]
+    assert sorted(translate.GetTimeSamples()) == [0, k - 1, k]
+    for t in (0, 0.5 * (k - 1), k - 1):  # the old gate, also between its two samples
+        np.testing.assert_allclose(translate.Get(t), bars[0, w, 0, :3], atol=1e-6)
+    for t in (k, moved.num_steps - 1):
+        np.testing.assert_allclose(translate.Get(t), bars[k, w, 0, :3], atol=1e-6)
 
 
 def _cli(argv):
