@@ -36,9 +36,9 @@ def _synth(args) -> int:
 
 
 def _retarget(args) -> int:
-    clip = retarget_file(args.keypoints, name=args.name or Path(args.keypoints).stem.replace("_joint_pos", ""),
-                         frame_duration=args.frame_duration, start=args.start, end=args.end, scale=args.scale,
-                         weight=args.weight, tags=args.tags.split(",") if args.tags else None)
+    clip = retarget_file(args.keypoints, name=args.name, frame_duration=args.frame_duration, start=args.start,
+                         end=args.end, scale=args.scale, weight=args.weight,
+                         tags=args.tags.split(",") if args.tags else None)
     out = Path(args.out)
     print(clip.save(out / f"{clip.name}.npz" if out.suffix != ".npz" else out))
     print(format_table([validate_clip(clip)]))

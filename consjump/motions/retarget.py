@@ -128,6 +128,8 @@ def lock_stance_feet(target: np.ndarray) -> np.ndarray:
     return xy
 
 
-def retarget_file(path: str | os.PathLike, **kwargs) -> MotionClip:
-    kwargs.setdefault("name", Path(path).stem.replace("_joint_pos", ""))
-    return retarget_keypoints(read_keypoints(path), source=str(path), **kwargs)
+def retarget_file(path: str | os.PathLike, name: str | None = None, **kwargs) -> MotionClip:
+    """retarget_keypoints on a keypoint file; the clip is named after the file (dog_pace_joint_pos.txt ->
+    dog_pace) unless a name is given."""
+    name = name or Path(path).stem.replace("_joint_pos", "")
+    return retarget_keypoints(read_keypoints(path), name=name, source=str(path), **kwargs)
