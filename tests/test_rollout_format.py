@@ -268,6 +268,9 @@ def test_checkpoint_policy_rebuilds_the_actor(tmp_path):
     x = (obs["policy"] - sd["obs_normalizer._mean"]) / (sd["obs_normalizer._std"] + 1e-2)
     expected = torch.nn.functional.elu(x @ sd["mlp.0.weight"].T + sd["mlp.0.bias"]) @ sd["mlp.2.weight"].T
     torch.testing.assert_close(act(obs), expected + sd["mlp.2.bias"])
+    hidden = torch.tanh(x @ sd["mlp.0.weight"].T + sd["mlp.0.bias"])  # the activation is the caller's to name
+    torch.testing.assert_close(checkpoint_policy(path, 12, 45, "tanh")(obs),
+                               hidden @ sd["mlp.2.weight"].T + sd["mlp.2.bias"])
     with pytest.raises(ValueError, match="model_1.pt.*observation size mismatch"):
         checkpoint_policy(path, 12, 48)
     with pytest.raises(ValueError, match="outputs 12 values, the env takes 6"):
