@@ -38,9 +38,15 @@ class GateConfig:
 
 @dataclass
 class ActuatorConfig:
+    """model "pd": the analytic PD law with kp, kd; "net": an MLP actuator network read from net_file (TorchScript,
+    see consjump.actuator_net). net_activation names its activation where the file does not say."""
+
     kp: float = 40.0
     kd: float = 1.0
     action_scale: float = 0.25
+    model: str = "pd"  # "pd" | "net"
+    net_file: str | None = None
+    net_activation: str | None = None  # softsign | tanh | elu | relu
 
 
 @dataclass
@@ -114,6 +120,11 @@ class LowLevelEnvConfig:
                              f"thickness {g.thickness}")
         if 2 * g.bar_width[1] >= g.l_out[0]:
             raise ValueError(f"gate.bar_width {g.bar_width} leaves no opening inside l_out {g.l_out}")
+        a = self.actuator
+        if a.model not in ("pd", "net"):
+            raise ValueError(f"actuator.model must be 'pd' or 'net', got {a.model!r}")
+        if a.model == "net" and not a.net_file:
+            raise ValueError("actuator.model = 'net' needs actuator.net_file (a TorchScript actuator network)")
 
 
 def as_dict(cfg) -> dict:

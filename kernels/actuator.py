@@ -1,5 +1,6 @@
-"""Analytic actuator: PD to q_nominal + scale * action with per-joint motor strength, calibration offset, a
-latency of whole substeps, and the motor torque limits. Runs once per physics substep, writing joint_f."""
+"""Actuators: PD to q_nominal + scale * action (analytic), or an MLP actuator network on the recent position
+errors and velocities; both with per-joint motor strength, calibration offset, a latency of whole substeps, and
+the motor torque limits. Run once per physics substep, writing joint_f."""
 
 import warp as wp
 
@@ -47,3 +48,91 @@ def pd_torques(
     tau = wp.clamp(tau, -lim, lim)
     torques[w, j] = tau
     joint_f[w * DOFS_PER_WORLD + 6 + j] = tau
+
+
+NET_MAX_WIDTH = 64  # widest layer net_torques can hold in its local vectors
+NET_ACTIVATIONS = ("softsign", "tanh", "elu", "relu")  # index = the activation code net_torques takes
+vec64 = wp.types.vector(length=NET_MAX_WIDTH, dtype=float)
+
+
+@wp.func
+def _activate(x: float, code: int) -> float:
+    if code == 0:
+        return x / (1.0 + wp.abs(x))
+    if code == 1:
+        return wp.tanh(x)
+    if code == 2:
+        if x > 0.0:
+            return x
+        return wp.exp(x) - 1.0
+    return wp.max(x, 0.0)
+
+
+@wp.kernel
+def net_torques(
+    joint_q: wp.array(dtype=float),
+    joint_qd: wp.array(dtype=float),
+    target_prev: wp.array2d(dtype=float),
+    target_new: wp.array2d(dtype=float),
+    delay_substeps: wp.array(dtype=int),
+    substep: int,
+    weights: wp.array(dtype=float),
+    biases: wp.array(dtype=float),
+    layer_sizes: wp.array(dtype=int),
+    weight_offsets: wp.array(dtype=int),
+    bias_offsets: wp.array(dtype=int),
+    num_layers: int,
+    activation: int,
+    err_hist: wp.array2d(dtype=wp.vec3),
+    vel_hist: wp.array2d(dtype=wp.vec3),
+    motor_strength: wp.array2d(dtype=float),
+    motor_offset: wp.array2d(dtype=float),
+    torque_limit: wp.array(dtype=float),
+    torques: wp.array2d(dtype=float),
+    joint_f: wp.array(dtype=float),
+):
+    """Shift this substep's position error and velocity into the (t, t-1, t-2) histories, then evaluate the MLP
+    on [err t, t-1, t-2, vel t, t-1, t-2]: layer l has weights (out, in) row-major at weight_offsets[l], the
+    activation between layers, none after the last. Latency as in pd_torques."""
+    w, j = wp.tid()
+    target = target_new[w, j]
+    if substep < delay_substeps[w]:
+        target = target_prev[w, j]
+    err = target + motor_offset[w, j] - joint_pos(joint_q, w, j)
+    e = err_hist[w, j]
+    v = vel_hist[w, j]
+    e = wp.vec3(err, e[0], e[1])
+    v = wp.vec3(joint_vel(joint_qd, w, j), v[0], v[1])
+    err_hist[w, j] = e
+    vel_hist[w, j] = v
+    h = vec64()
+    for k in range(3):
+        h[k] = e[k]
+        h[3 + k] = v[k]
+    for layer in range(num_layers):
+        n_in = layer_sizes[layer]
+        n_out = layer_sizes[layer + 1]
+        wo = weight_offsets[layer]
+        out = vec64()
+        for o in range(n_out):
+            acc = biases[bias_offsets[layer] + o]
+            for i in range(n_in):
+                acc += weights[wo + o * n_in + i] * h[i]
+            if layer < num_layers - 1:
+                acc = _activate(acc, activation)
+            out[o] = acc
+        h = out
+    lim = torque_limit[j]
+    tau = wp.clamp(motor_strength[w, j] * h[0], -lim, lim)
+    torques[w, j] = tau
+    joint_f[w * DOFS_PER_WORLD + 6 + j] = tau
+
+
+@wp.kernel
+def clear_net_history(mask: wp.array(dtype=wp.bool), err_hist: wp.array2d(dtype=wp.vec3),
+                      vel_hist: wp.array2d(dtype=wp.vec3)):
+    """A reset world starts with no motion history, as it would after power-on."""
+    w, j = wp.tid()
+    if mask[w]:
+        err_hist[w, j] = wp.vec3()
+        vel_hist[w, j] = wp.vec3()

@@ -1,5 +1,5 @@
 """The batched physics core: one Newton model of N worlds stepped by SolverMuJoCo at 50 Hz with 4 substeps,
-the analytic actuator applied every substep, and per-world contact bookkeeping. Tasks build on it."""
+the actuator (analytic PD or an actuator network) applied every substep, and per-world contact bookkeeping. Tasks build on it."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import numpy as np
 import warp as wp
 
 import newton
+from consjump.actuator_net import load_actuator_net
 from consjump.config import ActuatorConfig, RandomizationConfig, SimConfig
 from consjump.kernels import actuator, contacts
 from consjump.kernels.feet import foot_kinematics
@@ -50,6 +51,8 @@ class Simulation:
                 device=self.device,
             )
             self._randomize_trunk_mass(rand.added_mass, sim.seed)
+            self.actuator_net = (load_actuator_net(act.net_file, act.net_activation, self.device)
+                                 if act.model == "net" else None)
             self.solver = newton.solvers.SolverMuJoCo(
                 self.model, solver="newton", integrator="implicitfast", cone="pyramidal", impratio=1.0,
                 njmax=sim.njmax, nconmax=sim.nconmax,
@@ -94,6 +97,9 @@ class Simulation:
         self.motor_offset = wp.zeros((n, 12), **f32)
         self.delay_substeps = wp.zeros(n, dtype=int)
         self.torques = wp.zeros((n, 12), **f32)
+        if self.actuator_net is not None:
+            self.err_hist = wp.zeros((n, 12), dtype=wp.vec3)  # position errors at substeps t, t-1, t-2
+            self.vel_hist = wp.zeros((n, 12), dtype=wp.vec3)  # joint velocities at substeps t, t-1, t-2
         self.foot_force = wp.zeros((n, 4), dtype=wp.vec3)
         self.foot_force_norm = wp.zeros((n, 4), **f32)
         self.foot_contact = wp.zeros((n, 4), **f32)
@@ -121,10 +127,7 @@ class Simulation:
     def physics_step(self) -> None:
         """Actuator + solver for every substep, then contact bookkeeping and foot kinematics."""
         for k in range(self.substeps):
-            wp.launch(actuator.pd_torques, (self.num_envs, 12), [
-                self.state_0.joint_q, self.state_0.joint_qd, self.target_prev, self.target_new, self.delay_substeps,
-                k, self.act_cfg.kp, self.act_cfg.kd, self.motor_strength, self.motor_offset, self.torque_limit,
-                self.torques, self.control.joint_f])
+            self._apply_actuator(k)
             last = k == self.substeps - 1
             obs = self.obs_last if last else self.obs_inner
             self.solver.step(self.state_0, self.state_1, self.control, self.contacts, self.physics_dt,
@@ -136,6 +139,21 @@ class Simulation:
                 self.state_0, self.state_1 = self.state_1, self.state_0
         self.update_contacts()
         self.update_feet()
+
+    def _apply_actuator(self, k: int) -> None:
+        """Torques of substep k into joint_f, from the analytic PD or the actuator network."""
+        s0, net = self.state_0, self.actuator_net
+        if net is None:
+            wp.launch(actuator.pd_torques, (self.num_envs, 12), [
+                s0.joint_q, s0.joint_qd, self.target_prev, self.target_new, self.delay_substeps,
+                k, self.act_cfg.kp, self.act_cfg.kd, self.motor_strength, self.motor_offset, self.torque_limit,
+                self.torques, self.control.joint_f])
+            return
+        wp.launch(actuator.net_torques, (self.num_envs, 12), [
+            s0.joint_q, s0.joint_qd, self.target_prev, self.target_new, self.delay_substeps, k, net.weights,
+            net.biases, net.layer_sizes, net.weight_offsets, net.bias_offsets, net.num_layers, net.activation,
+            self.err_hist, self.vel_hist, self.motor_strength, self.motor_offset, self.torque_limit, self.torques,
+            self.control.joint_f])
 
     def update_contacts(self) -> None:
         wp.launch(contacts.clear_contacts, self.num_envs,
@@ -155,10 +173,13 @@ class Simulation:
             aliengo.FOOT_RADIUS, self.foot_pos_world, self.foot_pos_base, self.foot_height])
 
     def refresh_reset_worlds(self) -> None:
-        """After joint_q/qd of the worlds in reset_mask were rewritten: body poses and MuJoCo warm starts."""
+        """After joint_q/qd of the worlds in reset_mask were rewritten: body poses, MuJoCo warm starts and the
+        actuator network's history."""
         newton.eval_fk(self.model, self.state_0.joint_q, self.state_0.joint_qd, self.state_0,
                        mask=self.reset_mask[: self.num_envs])
         self.solver.reset(self.state_0, world_mask=self.reset_mask, flags=0)
+        if self.actuator_net is not None:
+            wp.launch(actuator.clear_net_history, (self.num_envs, 12), [self.reset_mask, self.err_hist, self.vel_hist])
         self.update_feet()
 
     # -- host-side checks and model edits -----------------------------------------------------------------------
