@@ -362,17 +362,20 @@ class RolloutRecorder:
 def sim_step_arrays(sim) -> dict[str, np.ndarray]:
     """The per-step arrays a `consjump.envs.sim.Simulation` holds after a step: poses, joints, torques, feet,
     contacts, gate and its bars (read from the model's bar shapes, so they are exactly what was simulated)."""
+    from consjump.kernels.frames import COORDS_PER_WORLD, DOFS_PER_WORLD
+    from consjump.kernels.gate import NUM_BARS
+
     n, b = sim.num_envs, sim.layout.bodies_per_world
     out = {
         "body_q": sim.state_0.body_q.numpy().reshape(n, b, 7),
-        "joint_q": sim.state_0.joint_q.numpy().reshape(n, 19),
-        "joint_qd": sim.state_0.joint_qd.numpy().reshape(n, 18),
+        "joint_q": sim.state_0.joint_q.numpy().reshape(n, COORDS_PER_WORLD),
+        "joint_qd": sim.state_0.joint_qd.numpy().reshape(n, DOFS_PER_WORLD),
         "torques": sim.torques.numpy(),
         "foot_pos": sim.foot_pos_world.numpy(),
         "foot_contact": sim.foot_contact.numpy() > 0.5,
     }
     if sim.with_gate:
-        start = sim.layout.gate_shape_start[:, None] + np.arange(4)[None, :]
+        start = sim.layout.gate_shape_start[:, None] + np.arange(NUM_BARS)[None, :]
         xf = sim.model.shape_transform.numpy()[start]
         half = sim.model.shape_scale.numpy()[start]
         out["gate"] = sim.gate.numpy()
