@@ -8,7 +8,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from consjump.atomic import atomic_write
+from consjump.atomic import write_bytes
 from consjump.motions.clip import MotionClip
 from consjump.motions.validate import contacts
 from consjump.scenes import aliengo
@@ -47,10 +47,9 @@ def preview_png(clip: MotionClip, path: str | Path) -> Path:
     """Write a PNG: foot heights over time (contact bars below), top view of foot and base paths, joint angles
     per leg (hip, thigh, calf as three panels)."""
     t, feet = clip.times, clip.foot_pos_world
-    legs = [COLOURS[i] for i in range(4)]
     panels = [
         _panel(f"{clip.name}: foot bottom height [m] vs time [s] (bars: contact FL FR RL RR)", t,
-               [feet[:, i, 2] - aliengo.FOOT_RADIUS for i in range(4)], legs, contacts(clip)),
+               [feet[:, i, 2] - aliengo.FOOT_RADIUS for i in range(4)], COLOURS, contacts(clip)),
     ]
     top = np.full((PANEL_H, PANEL_W, 3), 255, np.uint8)
     cv2.putText(top, "top view: foot paths and base (black), equal axes", (MARGIN, MARGIN - 12),
@@ -65,14 +64,12 @@ def preview_png(clip: MotionClip, path: str | Path) -> Path:
         cv2.polylines(top, [np.stack([u, v], -1).round().astype(np.int32)], False, c, 1, cv2.LINE_AA)
     for k, kind in enumerate(aliengo.JOINT_KINDS):
         panels.append(_panel(f"{kind} angle [rad] vs time [s] (FL FR RL RR)", t,
-                             [clip.joint_q[:, 3 * i + k] for i in range(4)], legs))
+                             [clip.joint_q[:, 3 * i + k] for i in range(4)], COLOURS))
     img = np.concatenate(panels, 0)
     ok, buf = cv2.imencode(".png", img)
     if not ok:
-        raise RuntimeError("OpenCV could not encode the preview PNG")
-    path = Path(path)
-    atomic_write(path, lambda f: f.write(buf.tobytes()))
-    return path
+        raise RuntimeError(f"OpenCV could not encode the preview PNG for {path}")
+    return write_bytes(path, buf.tobytes())
 
 
 def preview_rollout(clip: MotionClip, path: str | Path) -> Path:
