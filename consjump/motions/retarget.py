@@ -22,7 +22,7 @@ from consjump.motions import rotations as rot
 from consjump.motions.clip import MotionClip, MotionFormatError
 from consjump.motions.importers import continuous_quats, tags_from_name
 from consjump.motions.synth import NOMINAL_FOOT_XY
-from consjump.motions.validate import CONTACT_HEIGHT
+from consjump.motions.validate import CONTACT_HEIGHT, run_index
 from consjump.scenes import aliengo
 
 NUM_KEYPOINTS = 27
@@ -120,7 +120,7 @@ def lock_stance_feet(target: np.ndarray) -> np.ndarray:
         c = contact[:, leg]
         if not c.any():
             continue
-        run = np.cumsum(c & ~np.concatenate([[False], c[:-1]]))[c] - 1
+        run = run_index(c)
         sums = np.zeros((run.max() + 1, 2))
         np.add.at(sums, run, xy[c, leg])
         corr = (sums / np.bincount(run)[:, None])[run] - xy[c, leg]

@@ -25,6 +25,11 @@ def _runs(mask: np.ndarray) -> np.ndarray:
     return np.stack([np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)], -1)
 
 
+def run_index(mask: np.ndarray) -> np.ndarray:
+    """For each True entry of a 1-D mask, in order, the number of the True run it belongs to (0, 1, ...)."""
+    return np.cumsum(mask & ~np.concatenate([[False], mask[:-1]]))[mask] - 1
+
+
 def contacts(clip: MotionClip) -> np.ndarray:
     """(T, 4) bool: foot bottom below CONTACT_HEIGHT."""
     return clip.foot_pos_world[..., 2] - aliengo.FOOT_RADIUS < CONTACT_HEIGHT
@@ -39,9 +44,7 @@ def stance_slip(clip: MotionClip, contact: np.ndarray | None = None) -> np.ndarr
         c = contact[:, leg]
         if not c.any():
             continue
-        starts = c & ~np.concatenate([[False], c[:-1]])
-        run = np.cumsum(starts) - 1
-        first = xy[np.flatnonzero(starts), leg][run[c]]
+        first = xy[_runs(c)[:, 0], leg][run_index(c)]
         out[leg] = np.linalg.norm(xy[c, leg] - first, axis=-1).max()
     return out
 
