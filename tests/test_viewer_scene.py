@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from consjump.rollout import RolloutError
+from consjump.rollout import Rollout, RolloutError
 from consjump.viewer.app import Viewer, export_html
 from consjump.viewer.geometry import capsule_mesh, cylinder_mesh, xyzw_to_wxyz
 from consjump.viewer.gui import SHOW_ALL
@@ -101,6 +101,12 @@ def test_bad_inputs_give_clear_errors(tmp_path):
         Viewer([bad])
     with pytest.raises(FileNotFoundError, match="absent.npz"):
         export_html([tmp_path / "absent.npz"], tmp_path / "x.html")
+    rollout, path, _ = shared_recording()
+    slow = Rollout(dict(rollout.meta, control_dt=2 * rollout.control_dt), rollout.arrays)
+    slow.save(tmp_path / "slow.npz")
+    with pytest.raises(ValueError, match=r"different control rates \(.*run.rollout.npz: dt 0.02 s, .*slow.npz: dt "
+                                         r"0.04 s\)"):
+        Viewer([path, tmp_path / "slow.npz"])
 
 
 def test_capsule_and_cylinder_meshes_are_closed_and_outward():

@@ -62,7 +62,8 @@ class RolloutScene:
             raise ValueError("no rollouts to show")
         dts = {round(r.control_dt, 9) for r in rollouts}
         if len(dts) > 1:
-            raise ValueError(f"rollouts have different control rates (dt {sorted(dts)}); show them separately")
+            rates = ", ".join(f"{r.path or label}: dt {r.control_dt:g} s" for r, label in zip(rollouts, labels))
+            raise ValueError(f"rollouts have different control rates ({rates}); show them separately")
         self.server = server
         self.control_dt = rollouts[0].control_dt
         self.num_steps = max(r.num_steps for r in rollouts)
