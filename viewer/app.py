@@ -38,7 +38,11 @@ class Viewer:
         self.server = viser.ViserServer(host=host, port=port or free_port(host), verbose=False)
         self.server.gui.configure_theme(show_share_button=False)
         self.server.scene.set_up_direction("+z")
-        self.scene = RolloutScene(self.server, rollouts, labels, spacing=spacing)
+        try:
+            self.scene = RolloutScene(self.server, rollouts, labels, spacing=spacing)
+        except BaseException:
+            self.server.stop()  # rollouts that cannot be shown together: no server left holding the port
+            raise
         target = self.scene.base_position(0)
         self.server.initial_camera.look_at = target
         self.server.initial_camera.position = target + CAMERA_OFFSET
