@@ -155,6 +155,8 @@ def test_reset_with_gates_rejects_bad_gates(spy_env):
     bad[0, 4] = 1.0
     with pytest.raises(ValueError, match="l_in < l_out"):
         env.reset_with_gates(bad)
+    with pytest.raises(ValueError, match="gate 0 has l_out 0.9, l_in 1, thickness 0.05"):
+        env.reset_with_gates(bad)
 
 
 # -- loading ------------------------------------------------------------------------------------------------------

@@ -226,8 +226,11 @@ class GateEnv:
         if tuple(gates.shape) != (self.num_envs, ge.GATE_PARAMS):
             raise ValueError(f"gates must have shape ({self.num_envs}, {ge.GATE_PARAMS}), got {tuple(gates.shape)}")
         g = gates.detach().to(self.device, torch.float32)
-        if not bool(((g[:, 4] > 0) & (g[:, 4] < g[:, 3]) & (g[:, 5] > 0)).all()):
-            raise ValueError("every gate needs 0 < l_in < l_out and a positive thickness")
+        bad = (~((g[:, 4] > 0) & (g[:, 4] < g[:, 3]) & (g[:, 5] > 0))).nonzero()
+        if len(bad):
+            i = int(bad[0])
+            raise ValueError(f"every gate needs 0 < l_in < l_out and a positive thickness; gate {i} has l_out "
+                             f"{float(g[i, 3]):g}, l_in {float(g[i, 4]):g}, thickness {float(g[i, 5]):g}")
         wp.to_torch(self.gate_next).copy_(g)
         with wp.ScopedDevice(self.wp_device):
             self.done.fill_(1.0)
