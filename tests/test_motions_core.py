@@ -53,7 +53,7 @@ def test_npz_round_trip_and_derived_velocities(tmp_path):
     np.testing.assert_allclose(s[:, amp_state.BASE_HEIGHT][:, 0], clip.root_pos[:, 2])
 
 
-def test_npz_reorders_named_joints_and_rejects_unknown(tmp_path):
+def test_npz_reorders_named_joints_and_rejects_bad_meta(tmp_path):
     clip = smooth_clip()
     perm = np.random.default_rng(1).permutation(12)
     names = [aliengo.JOINT_NAMES[i] for i in perm]
@@ -67,6 +67,15 @@ def test_npz_reorders_named_joints_and_rejects_unknown(tmp_path):
              joint_q=clip.joint_q)
     with pytest.raises(MotionFormatError, match=r"c\.npz.*unknown joint names.*FL_knee_joint"):
         load_clip(tmp_path / "c.npz")
+    del meta["weight"]
+    np.savez(tmp_path / "d.npz", meta=json.dumps(meta), root_pos=clip.root_pos, root_quat=clip.root_quat,
+             joint_q=clip.joint_q)
+    with pytest.raises(MotionFormatError, match=r"d\.npz: meta lacks \['weight'\]"):
+        load_clip(tmp_path / "d.npz")
+    np.savez(tmp_path / "e.npz", meta="{not json", root_pos=clip.root_pos, root_quat=clip.root_quat,
+             joint_q=clip.joint_q)
+    with pytest.raises(MotionFormatError, match=r"e\.npz: meta is not JSON"):
+        load_clip(tmp_path / "e.npz")
 
 
 def test_amp61_and_mi19_importers_round_trip(tmp_path):

@@ -190,9 +190,17 @@ def load_clip(path: str | os.PathLike) -> MotionClip:
     missing = {"meta", "root_pos", "root_quat", "joint_q"} - data.keys()
     if missing:
         raise MotionFormatError(src, f"missing arrays {sorted(missing)}")
-    meta = json.loads(str(data["meta"]))
+    try:
+        meta = json.loads(str(data["meta"]))
+    except json.JSONDecodeError as e:
+        raise MotionFormatError(src, f"meta is not JSON ({e})") from e
+    if not isinstance(meta, dict):
+        raise MotionFormatError(src, f"meta must be a JSON object, got {type(meta).__name__}")
     if meta.get("schema") != SCHEMA or meta.get("schema_version") != SCHEMA_VERSION:
         raise MotionFormatError(src, f"unsupported schema {meta.get('schema')} v{meta.get('schema_version')}")
+    lacking = [k for k in ("name", "frame_duration", "weight", "tags", "joint_names") if k not in meta]
+    if lacking:
+        raise MotionFormatError(src, f"meta lacks {lacking}")
     joint_q = np.asarray(data["joint_q"], dtype=np.float64)
     if joint_q.ndim != 2 or joint_q.shape[-1] != len(meta["joint_names"]):
         raise MotionFormatError(src, f"joint_q has shape {joint_q.shape} for {len(meta['joint_names'])} joint names")
