@@ -102,7 +102,7 @@ class GateDetector:
         edges = cv2.Canny(dark, 50, 150)
 
         quads, cut = self._edge_quads(edges, camera)
-        best, why = None, "no dark square frame in view"
+        best, why = None, None  # why: the last candidate pair's rejection
         for outer, inner in _nested_pairs(quads):
             result = self._measure(outer, inner, gray, dark, depth_m, camera)
             if isinstance(result, str):
@@ -110,8 +110,8 @@ class GateDetector:
             elif best is None or result.confidence > best.confidence:
                 best = result
         if best is None:
-            if cut and why == "no dark square frame in view":
-                why = "gate cut by the image border (partly visible)"
+            if why is None:
+                why = "gate cut by the image border (partly visible)" if cut else "no dark square frame in view"
             return GateEstimate(False, why)
         if best.confidence < self.min_confidence:
             weakest = min(best.checks, key=best.checks.get)
