@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from consjump.perception import Camera, CameraIntrinsics, CameraMount
 from consjump.perception.camera import quat_wxyz_to_matrix
@@ -47,6 +48,10 @@ def test_forward_mount_looks_along_base_x():
     uv, d = cam.project(np.array([[3.0, 0.0, 0.4 + 0.06]]))
     np.testing.assert_allclose(uv[0], [cam.intrinsics.cx, cam.intrinsics.cy], atol=1e-9)
     np.testing.assert_allclose(quat_wxyz_to_matrix((2.0, 0, 0, 0)), np.eye(3))
+    q = np.random.default_rng(0).normal(size=(5, 4)) * 3.0  # not unit: normalised first (scipy does the same)
+    for wxyz in q:
+        np.testing.assert_allclose(quat_wxyz_to_matrix(wxyz), Rotation.from_quat(wxyz[[1, 2, 3, 0]]).as_matrix(),
+                                   atol=1e-12)
 
 
 def test_bad_camera_inputs_name_the_field():
