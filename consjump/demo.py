@@ -8,7 +8,7 @@ from pathlib import Path
 import torch
 
 from consjump.envs.gate_env import GateEnv, GateEnvConfig, load_high_level_policy
-from consjump.evaluation.gate_suites import build_suite
+from consjump.evaluation.gate_suites import build_suite, first_episodes
 from consjump.kernels import gate_events as ge
 from consjump.policy import load_low_level_policy, torch_device
 from consjump.rollout import ModelDescription, PolicyGroup, RolloutRecorder, event_mask, sim_step_arrays
@@ -59,16 +59,7 @@ def run_demo_episodes(low: str | Path, high: str | Path, gates: int = 4, device:
     obs = env.reset_with_gates(torch.from_numpy(spec.gates))
     recorder = _Recorder(env, {"low": str(low), "high": str(high), "seed": seed}) if out is not None else None
     env.on_inner_step = recorder
-    finished = torch.zeros(gates, dtype=torch.bool, device=env.device)
-    stats = torch.zeros(gates, len(env.stat_names), device=env.device)
-    for _ in range(env.max_episode_length):
-        with torch.no_grad():
-            obs, _, done, extras = env.step(policy(obs["policy"]))
-        new = done.bool() & ~finished
-        stats[new] = extras["stats"][new]
-        finished |= new
-        if bool(finished.all()):
-            break
+    stats, _ = first_episodes(env, policy, obs)
     env.on_inner_step = None
     if recorder is not None:
         recorder.rec.finish().save(out)

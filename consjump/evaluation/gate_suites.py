@@ -11,6 +11,7 @@ Each episode runs once from a fresh reset; its statistics come from GateEnv's ev
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -90,6 +91,26 @@ def build_suite(name: str, gate: GateConfig, episodes: int, seed: int) -> SuiteS
     return SuiteSpec(name, gates, shift, trigger)
 
 
+def first_episodes(env: GateEnv, policy, obs, after_step=None) -> tuple[torch.Tensor, torch.Tensor]:
+    """Step the deterministic policy until every world's current episode has ended (at most the env's episode
+    length), calling after_step() after each step; returns each world's statistics of that episode (N, STAT_NAMES;
+    zeros where it had not ended) and which worlds' episodes ended. Later episodes of fast worlds are ignored."""
+    n = env.num_envs
+    finished = torch.zeros(n, dtype=torch.bool, device=env.device)
+    stats = torch.zeros(n, len(STAT_NAMES), device=env.device)
+    for _ in range(env.max_episode_length):
+        with torch.no_grad():
+            obs, _, done, extras = env.step(policy(obs["policy"]))
+        if after_step is not None:
+            after_step()
+        new = done.bool() & ~finished
+        stats[new] = extras["stats"][new]
+        finished |= new
+        if bool(finished.all()):
+            break
+    return stats, finished
+
+
 def run_suite(env: GateEnv, policy, spec: SuiteSpec) -> tuple[list[dict], list[dict]]:
     """Run every gate of the suite once, env.num_envs at a time; returns per-episode rows and the 50 Hz traces
     of the first TRACE_EPISODES episodes."""
@@ -102,21 +123,10 @@ def run_suite(env: GateEnv, policy, spec: SuiteSpec) -> tuple[list[dict], list[d
         obs = env.reset_with_gates(torch.from_numpy(spec.gates[idx]))
         env.set_gate_shift(torch.from_numpy(spec.trigger_distance[idx]).to(env.device),
                            torch.from_numpy(spec.shift_y[idx]).to(env.device))
-        finished = torch.zeros(n, dtype=torch.bool, device=env.device)
-        stats = torch.zeros(n, len(STAT_NAMES), device=env.device)
         want = max(0, min(TRACE_EPISODES - len(traces), count))
         samples: list[dict] = []
-        for _ in range(env.max_episode_length):
-            with torch.no_grad():
-                actions = policy(obs["policy"])
-            obs, _, done, extras = env.step(actions)
-            if want:
-                samples.append({k: v[:, :want].cpu() for k, v in env.inner_trace.items()})
-            new = done.bool() & ~finished
-            stats[new] = extras["stats"][new]
-            finished |= new
-            if bool(finished.all()):
-                break
+        keep_trace = functools.partial(_keep_inner_trace, env, want, samples) if want else None
+        stats, finished = first_episodes(env, policy, obs, keep_trace)
         if not bool(finished.all()):
             raise RuntimeError("an episode outlived the env's episode length: the time-out event did not fire")
         for i in range(count):
@@ -128,6 +138,11 @@ def run_suite(env: GateEnv, policy, spec: SuiteSpec) -> tuple[list[dict], list[d
         if want:
             traces.extend(_split_traces(samples, want, env.low_dt, start, spec))
     return rows, traces
+
+
+def _keep_inner_trace(env: GateEnv, count: int, samples: list[dict]) -> None:
+    """After a step: append the first `count` worlds' 50 Hz traces of that step (CPU copies) to samples."""
+    samples.append({k: v[:, :count].cpu() for k, v in env.inner_trace.items()})
 
 
 def _split_traces(samples: list[dict], count: int, dt: float, start: int, spec: SuiteSpec) -> list[dict]:
