@@ -43,7 +43,8 @@ class MotionFormatError(ValueError):
         self.source, self.frame = source, frame
 
 
-def _first_bad_row(mask: np.ndarray) -> int:
+def first_bad_row(mask: np.ndarray) -> int:
+    """The first frame (index along axis 0) where a per-frame mask of any shape has a True entry."""
     return int(np.flatnonzero(mask.reshape(mask.shape[0], -1).any(-1))[0])
 
 
@@ -80,7 +81,7 @@ class MotionClip:
                 raise MotionFormatError(src, f"{key} has shape {arr.shape}, expected ({n}, {width})")
             bad = ~np.isfinite(arr)
             if bad.any():
-                raise MotionFormatError(src, f"{key} has NaN or infinite values", _first_bad_row(bad))
+                raise MotionFormatError(src, f"{key} has NaN or infinite values", first_bad_row(bad))
         if not (np.isfinite(self.frame_duration) and self.frame_duration > 0):
             raise MotionFormatError(src, f"frame duration must be positive, got {self.frame_duration}")
         if not (np.isfinite(self.weight) and self.weight > 0):

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from consjump.motions.clip import TAGS, MotionClip, MotionFormatError, load_clip
+from consjump.motions.clip import TAGS, MotionClip, MotionFormatError, first_bad_row, load_clip
 from consjump.scenes import aliengo
 
 AMP_HW_COLUMNS = 61
@@ -69,7 +69,7 @@ def read_text_frames(path: str | os.PathLike) -> tuple[dict, np.ndarray]:
         raise MotionFormatError(src, f"non-numeric value in frames ({e})") from e
     bad = ~np.isfinite(frames)
     if bad.any():
-        raise MotionFormatError(src, "NaN or infinite value", int(np.flatnonzero(bad.any(1))[0]))
+        raise MotionFormatError(src, "NaN or infinite value", first_bad_row(bad))
     header = {k: v for k, v in doc.items() if k != "Frames"}
     if "FrameDuration" not in header:
         raise MotionFormatError(src, "no FrameDuration")

@@ -19,7 +19,7 @@ import numpy as np
 
 from consjump.motions import ik
 from consjump.motions import rotations as rot
-from consjump.motions.clip import MotionClip, MotionFormatError
+from consjump.motions.clip import MotionClip, MotionFormatError, first_bad_row
 from consjump.motions.importers import continuous_quats, tags_from_name
 from consjump.motions.synth import NOMINAL_FOOT_XY
 from consjump.motions.validate import CONTACT_HEIGHT, run_index
@@ -51,7 +51,7 @@ def read_keypoints(path: str | os.PathLike) -> np.ndarray:
         raise MotionFormatError(src, f"non-numeric value ({e})") from e
     nonfinite = ~np.isfinite(p)
     if nonfinite.any():
-        raise MotionFormatError(src, "NaN or infinite value", int(np.flatnonzero(nonfinite.any((1, 2)))[0]))
+        raise MotionFormatError(src, "NaN or infinite value", first_bad_row(nonfinite))
     return np.stack([p[..., 0], -p[..., 2], p[..., 1]], -1)
 
 
