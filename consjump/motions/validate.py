@@ -58,10 +58,9 @@ def flight_phases(clip: MotionClip, contact: np.ndarray | None = None) -> tuple[
     acc = np.full(clip.num_frames, np.nan)
     acc[1:-1] = (z[2:] - 2 * z[1:-1] + z[:-2]) / dt**2
     errs = np.full(len(runs), np.nan)
-    for k, (a, b) in enumerate(runs):
-        lo, hi = max(a + 1, 1), min(b - 1, clip.num_frames - 1)
-        if hi > lo:
-            errs[k] = abs(np.mean(acc[lo:hi]) + G) / G
+    for k, (a, b) in enumerate(runs):  # interior frames a+1 .. b-2 of the run [a, b)
+        if b - 1 > a + 1:
+            errs[k] = abs(np.mean(acc[a + 1:b - 1]) + G) / G
     return (runs[:, 1] - runs[:, 0]) * dt, errs
 
 
