@@ -59,12 +59,11 @@ def _preview(args) -> int:
         if not clips:
             raise SystemExit(f"no clip named {args.clip!r} in {args.path or 'the built-in library'}")
     out = Path(args.out)
-    single = len(clips) == 1 and out.suffix in (".png", ".npz")
+    single = len(clips) == 1 and out.suffix in (".png", ".npz")  # --out names the file, else a folder
+    rollout = out.suffix == ".npz" if single else args.rollout
     for c in clips:
-        if single and out.suffix == ".npz" or not single and args.rollout:
-            print(preview_rollout(c, out if single else out / f"{c.name}.rollout.npz"))
-        else:
-            print(preview_png(c, out if single else out / f"{c.name}.png"))
+        target = out if single else out / f"{c.name}{'.rollout.npz' if rollout else '.png'}"
+        print((preview_rollout if rollout else preview_png)(c, target))
     return 0
 
 
