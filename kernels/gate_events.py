@@ -135,6 +135,8 @@ def box_distance(p: wp.vec3, c: wp.vec3, h: wp.vec3) -> float:
 
 @wp.func
 def frame_distance(gate: wp.array2d(dtype=float), w: int, p: wp.vec3) -> float:
+    """Signed distance of p to the nearest of world w's four bars (the opening is not a bar: a point in it is as
+    far as the nearest bar edge); CLEARANCE_INIT caps it, the value min_clearance starts an episode with."""
     d = float(CLEARANCE_INIT)
     for bar in range(NUM_BARS):
         c, h = bar_centre_and_half_extents(gate, w, bar)
