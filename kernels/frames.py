@@ -45,3 +45,9 @@ def joint_vel(joint_qd: wp.array(dtype=float), w: int, j: int) -> float:
 def projected_gravity(q: wp.quat) -> wp.vec3:
     """Unit gravity direction in the base frame (0, 0, -1 when level)."""
     return wp.quat_rotate_inv(q, wp.vec3(0.0, 0.0, -1.0))
+
+
+@wp.func
+def base_heading(joint_q: wp.array(dtype=float), w: int) -> wp.vec3:
+    """The base's forward axis (+x of the trunk) in the world frame."""
+    return wp.quat_rotate(base_quat(joint_q, w), wp.vec3(1.0, 0.0, 0.0))

@@ -7,7 +7,7 @@ Bars: 0 top, 1 bottom, 2 left (+y), 3 right (-y); the top and bottom bars span t
 
 import warp as wp
 
-from consjump.kernels.frames import base_lin_vel_world, base_pos, base_quat
+from consjump.kernels.frames import base_heading, base_lin_vel_world, base_pos
 
 GATE_PARAMS = 6  # cx, cy, cz, l_out, l_in, thickness
 NUM_BARS = 4
@@ -94,7 +94,7 @@ def gate_geometry(
     """out[w] = d_BG (3, unit vector base->gate centre, world frame), dphi_z, l_out, l_in."""
     w = wp.tid()
     d = gate_direction(joint_q, gate, w)
-    heading = wp.quat_rotate(base_quat(joint_q, w), wp.vec3(1.0, 0.0, 0.0))
+    heading = base_heading(joint_q, w)
     dphi = yaw_alignment(d, base_lin_vel_world(joint_qd, w), heading)
     for i in range(3):
         out[w, i] = d[i]

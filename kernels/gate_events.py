@@ -11,6 +11,7 @@ import warp as wp
 
 from consjump.kernels.frames import (
     base_ang_vel_world,
+    base_heading,
     base_lin_vel_world,
     base_pos,
     base_quat,
@@ -262,7 +263,7 @@ def end_step(
     w = wp.tid()
     d = reward_direction(joint_q, gate, w, ep[w, PASSED])
     v = base_lin_vel_world(joint_qd, w)
-    heading = wp.quat_rotate(base_quat(joint_q, w), wp.vec3(1.0, 0.0, 0.0))
+    heading = base_heading(joint_q, w)
     raw = wp.vector(wp.dot(v, d), yaw_alignment(d, v, heading), energy[w], limit_excess[w], length=4, dtype=float)
     r = float(0.0)
     for i in range(NUM_REWARDS):
@@ -338,7 +339,7 @@ def high_level_observations(
     g = projected_gravity(q)
     v = base_lin_vel_world(joint_qd, w)
     d = gate_direction(joint_q, gate, w)
-    heading = wp.quat_rotate(q, wp.vec3(1.0, 0.0, 0.0))
+    heading = base_heading(joint_q, w)
     for i in range(3):
         policy_obs[w, i] = ang[i]
         policy_obs[w, 3 + i] = g[i]
