@@ -21,6 +21,41 @@ def latch_targets(
     target_new[w, j] = nominal_q[j] + action_scale * actions[w, j]
 
 
+@wp.func
+def position_error(
+    joint_q: wp.array(dtype=float),
+    target_prev: wp.array2d(dtype=float),
+    target_new: wp.array2d(dtype=float),
+    delay_substeps: wp.array(dtype=int),
+    substep: int,
+    motor_offset: wp.array2d(dtype=float),
+    w: int,
+    j: int,
+) -> float:
+    """Target + calibration offset - q, where a world with latency d substeps still sees the previous target
+    during the first d substeps of a step."""
+    target = target_new[w, j]
+    if substep < delay_substeps[w]:
+        target = target_prev[w, j]
+    return target + motor_offset[w, j] - joint_pos(joint_q, w, j)
+
+
+@wp.func
+def apply_torque(
+    tau: float,
+    torque_limit: wp.array(dtype=float),
+    torques: wp.array2d(dtype=float),
+    joint_f: wp.array(dtype=float),
+    w: int,
+    j: int,
+):
+    """Clip to the motor's limit; record it and write it as the joint's generalised force."""
+    lim = torque_limit[j]
+    clipped = wp.clamp(tau, -lim, lim)
+    torques[w, j] = clipped
+    joint_f[w * DOFS_PER_WORLD + 6 + j] = clipped
+
+
 @wp.kernel
 def pd_torques(
     joint_q: wp.array(dtype=float),
@@ -37,17 +72,10 @@ def pd_torques(
     torques: wp.array2d(dtype=float),
     joint_f: wp.array(dtype=float),
 ):
-    """A world with latency d substeps still sees the previous target during the first d substeps of a step."""
     w, j = wp.tid()
-    target = target_new[w, j]
-    if substep < delay_substeps[w]:
-        target = target_prev[w, j]
-    err = target + motor_offset[w, j] - joint_pos(joint_q, w, j)
+    err = position_error(joint_q, target_prev, target_new, delay_substeps, substep, motor_offset, w, j)
     tau = motor_strength[w, j] * (kp * err - kd * joint_vel(joint_qd, w, j))
-    lim = torque_limit[j]
-    tau = wp.clamp(tau, -lim, lim)
-    torques[w, j] = tau
-    joint_f[w * DOFS_PER_WORLD + 6 + j] = tau
+    apply_torque(tau, torque_limit, torques, joint_f, w, j)
 
 
 NET_MAX_WIDTH = 64  # widest layer net_torques can hold in its local vectors
@@ -95,10 +123,7 @@ def net_torques(
     on [err t, t-1, t-2, vel t, t-1, t-2]: layer l has weights (out, in) row-major at weight_offsets[l], the
     activation between layers, none after the last. Latency as in pd_torques."""
     w, j = wp.tid()
-    target = target_new[w, j]
-    if substep < delay_substeps[w]:
-        target = target_prev[w, j]
-    err = target + motor_offset[w, j] - joint_pos(joint_q, w, j)
+    err = position_error(joint_q, target_prev, target_new, delay_substeps, substep, motor_offset, w, j)
     e = err_hist[w, j]
     v = vel_hist[w, j]
     e = wp.vec3(err, e[0], e[1])
@@ -122,10 +147,7 @@ def net_torques(
                 acc = _activate(acc, activation)
             out[o] = acc
         h = out
-    lim = torque_limit[j]
-    tau = wp.clamp(motor_strength[w, j] * h[0], -lim, lim)
-    torques[w, j] = tau
-    joint_f[w * DOFS_PER_WORLD + 6 + j] = tau
+    apply_torque(motor_strength[w, j] * h[0], torque_limit, torques, joint_f, w, j)
 
 
 @wp.kernel
