@@ -10,7 +10,7 @@ TASK=${TASK:-low}
 RESUME_ARGS=()
 [ -n "${RESUME:-}" ] && RESUME_ARGS=(--checkpoint "$RESUME")
 # shellcheck disable=SC2086
-timeout -s INT "${BUDGET_S:-500}" python3 -m consjump train "$TASK" --device cuda \
+timeout -s INT "${BUDGET_S:-500}" python3 -m consjump train "$TASK" --device "${DEVICE:-cuda}" \
   --num-envs "${NUM_ENVS:-8192}" --max-iterations 1000000 --run-name "${RUN_NAME:-gpu}" --log-root "$OUT/$TASK" \
   --runner-set save_interval=1000000 "${RESUME_ARGS[@]}" ${ARGS:-} > "$OUT/train.log" 2>&1
 status=$?
