@@ -7,6 +7,7 @@
 set -uo pipefail
 OUT=${OUT:?set OUT}
 TASK=${TASK:-low}
+mkdir -p "$OUT"
 RESUME_ARGS=()
 [ -n "${RESUME:-}" ] && RESUME_ARGS=(--checkpoint "$RESUME")
 # shellcheck disable=SC2086
