@@ -37,7 +37,7 @@ def bench_bare_solver(cfg: LowLevelEnvConfig, steps: int) -> float:
         for k in range(sim.substeps):
             wp.launch(actuator.pd_torques, (sim.num_envs, 12), [
                 sim.state_0.joint_q, sim.state_0.joint_qd, sim.target_prev, sim.target_new, sim.delay_substeps, k,
-                cfg.actuator.kp, cfg.actuator.kd, sim.motor_strength, sim.motor_offset, sim.torque_limit,
+                cfg.actuator.kp, cfg.actuator.kd, sim.motor_strength, sim.motor_offset, sim.motor_limits,
                 sim.torques, sim.control.joint_f])
             sim.solver.step(sim.state_0, sim.state_1, sim.control, sim.contacts, sim.physics_dt)
             sim.state_0, sim.state_1 = sim.state_1, sim.state_0

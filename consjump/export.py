@@ -126,9 +126,13 @@ def contract(checkpoint: Path, iteration: int | None, files: dict[str, str], ver
         "action": {"target": "q_target = q_nominal + action_scale * action (rad), per joint in joint_order",
                    "action_scale": act.action_scale},
         "nominal_q": dict(zip(joints, aliengo.NOMINAL_Q.tolist())),
-        "pd": {"kp": act.kp, "kd": act.kd, "law": "tau = kp (q_target - q) - kd qd, clipped to torque_limit",
+        "pd": {"kp": act.kp, "kd": act.kd,
+               "law": "tau = kp (q_target - q) - kd qd, clipped to the motor's torque-speed line: "
+                      "[clip(T (-1 - qd/v0), -T, 0), clip(T (1 - qd/v0), 0, T)] with T = torque_limit, "
+                      "v0 = no_load_speed",
                "units": "Nm/rad, Nm s/rad"},
         "torque_limit": dict(zip(joints, aliengo.TORQUE_LIMITS.tolist())),
+        "no_load_speed": dict(zip(joints, aliengo.VELOCITY_LIMITS.tolist())),
         "control_rate_hz": 1.0 / cfg.sim.control_dt,
         "observation": layout,
         "command_ranges": {"v_x": list(cfg.commands.v_x), "v_y": list(cfg.commands.v_y),

@@ -1,6 +1,6 @@
 """Actuators: PD to q_nominal + scale * action (analytic), or an MLP actuator network on the recent position
 errors and velocities; both with per-joint motor strength, calibration offset, a latency of whole substeps, and
-the motor torque limits. Run once per physics substep, writing joint_f."""
+the motor's torque-speed limits. Run once per physics substep, writing joint_f."""
 
 import warp as wp
 
@@ -43,15 +43,22 @@ def position_error(
 @wp.func
 def apply_torque(
     tau: float,
-    torque_limit: wp.array(dtype=float),
+    qd: float,
+    motor_limits: wp.array(dtype=wp.vec2),
     torques: wp.array2d(dtype=float),
     joint_f: wp.array(dtype=float),
     w: int,
     j: int,
 ):
-    """Clip to the motor's limit; record it and write it as the joint's generalised force."""
-    lim = torque_limit[j]
-    clipped = wp.clamp(tau, -lim, lim)
+    """Clip to what the motor can give at this speed, then record it and write it as the joint's generalised
+    force. motor_limits[j] = (peak torque, no-load speed): a DC motor's torque-speed line (as Isaac Lab's DC
+    motor), so the peak torque is available at rest and driving torque falls to zero at the no-load speed, while
+    braking keeps the peak. Without it a policy finds metre-high jumps that no real motor can power."""
+    peak = motor_limits[j][0]
+    speed = qd / motor_limits[j][1]
+    hi = wp.clamp(peak * (1.0 - speed), 0.0, peak)
+    lo = wp.clamp(peak * (-1.0 - speed), -peak, 0.0)
+    clipped = wp.clamp(tau, lo, hi)
     torques[w, j] = clipped
     joint_f[w * DOFS_PER_WORLD + 6 + j] = clipped
 
@@ -68,14 +75,15 @@ def pd_torques(
     kd: float,
     motor_strength: wp.array2d(dtype=float),
     motor_offset: wp.array2d(dtype=float),
-    torque_limit: wp.array(dtype=float),
+    motor_limits: wp.array(dtype=wp.vec2),
     torques: wp.array2d(dtype=float),
     joint_f: wp.array(dtype=float),
 ):
     w, j = wp.tid()
     err = position_error(joint_q, target_prev, target_new, delay_substeps, substep, motor_offset, w, j)
-    tau = motor_strength[w, j] * (kp * err - kd * joint_vel(joint_qd, w, j))
-    apply_torque(tau, torque_limit, torques, joint_f, w, j)
+    qd = joint_vel(joint_qd, w, j)
+    tau = motor_strength[w, j] * (kp * err - kd * qd)
+    apply_torque(tau, qd, motor_limits, torques, joint_f, w, j)
 
 
 NET_MAX_WIDTH = 64  # widest layer net_torques can hold in its local vectors
@@ -115,7 +123,7 @@ def net_torques(
     vel_hist: wp.array2d(dtype=wp.vec3),
     motor_strength: wp.array2d(dtype=float),
     motor_offset: wp.array2d(dtype=float),
-    torque_limit: wp.array(dtype=float),
+    motor_limits: wp.array(dtype=wp.vec2),
     torques: wp.array2d(dtype=float),
     joint_f: wp.array(dtype=float),
 ):
@@ -147,7 +155,7 @@ def net_torques(
                 acc = _activate(acc, activation)
             out[o] = acc
         h = out
-    apply_torque(motor_strength[w, j] * h[0], torque_limit, torques, joint_f, w, j)
+    apply_torque(motor_strength[w, j] * h[0], joint_vel(joint_qd, w, j), motor_limits, torques, joint_f, w, j)
 
 
 @wp.kernel

@@ -32,7 +32,7 @@ TOTAL_MASS = 20.638
 JOINT_LOWER = np.tile([-1.2217304764, -1.0471975512, -2.77507351067], NUM_LEGS)
 JOINT_UPPER = np.tile([1.2217304764, 4.18879020479, -0.645771823238], NUM_LEGS)
 TORQUE_LIMITS = np.tile([35.278, 35.278, 44.4], NUM_LEGS)
-VELOCITY_LIMITS = np.tile([20.0, 20.0, 16.0], NUM_LEGS)
+VELOCITY_LIMITS = np.tile([20.0, 20.0, 16.0], NUM_LEGS)  # rad/s (URDF); the actuator's no-load speeds
 
 # Nominal standing pose: the action is an offset from it (hip 0, thigh 0.8 front / 1.0 rear, calf -1.5).
 NOMINAL_Q = np.array([0.0, 0.8, -1.5, 0.0, 0.8, -1.5, 0.0, 1.0, -1.5, 0.0, 1.0, -1.5])

@@ -38,3 +38,17 @@ def roll_pitch(q: np.ndarray):
     """ZYX Euler roll and pitch of xyzw quaternions."""
     r = quat_to_matrix(q)
     return np.arctan2(r[..., 2, 1], r[..., 2, 2]), np.arcsin(np.clip(-r[..., 2, 0], -1, 1))
+
+
+def motor_bounds(joint_qd: np.ndarray):
+    """DC-motor torque-speed line of our actuator: (lower, upper) torque bounds at joint velocities (..., 12)."""
+    from consjump.scenes import aliengo
+
+    peak = aliengo.TORQUE_LIMITS
+    speed = joint_qd / aliengo.VELOCITY_LIMITS
+    return np.clip(peak * (-1 - speed), -peak, 0), np.clip(peak * (1 - speed), 0, peak)
+
+
+def motor_clip(tau: np.ndarray, joint_qd: np.ndarray) -> np.ndarray:
+    lo, hi = motor_bounds(joint_qd)
+    return np.clip(tau, lo, hi)

@@ -13,11 +13,11 @@ from consjump.config import LowLevelEnvConfig
 from consjump.envs.low_level import LowLevelEnv
 from consjump.kernels import actuator
 from consjump.scenes import aliengo
-from tests.reference import random_states
+from tests.reference import motor_bounds, motor_clip, random_states
 
 N = 32
 DEV = "cpu"
-LIMITS = aliengo.TORQUE_LIMITS.astype(np.float32)
+MOTOR_LIMITS = np.stack([aliengo.TORQUE_LIMITS, aliengo.VELOCITY_LIMITS], 1).astype(np.float32)
 
 
 def arr(x, dtype=float):
@@ -50,7 +50,7 @@ def launch(net, q, qd, prev, new, delay, substep, strength, offset, err_hist, ve
     wp.launch(actuator.net_torques, (N, 12), [
         arr(q.ravel()), arr(qd.ravel()), arr(prev), arr(new), arr(delay, int), substep, net.weights, net.biases,
         net.layer_sizes, net.weight_offsets, net.bias_offsets, net.num_layers, net.activation, err_hist, vel_hist,
-        arr(strength), arr(offset), arr(LIMITS), torques, joint_f], device=DEV)
+        arr(strength), arr(offset), arr(MOTOR_LIMITS, wp.vec2), torques, joint_f], device=DEV)
     return torques.numpy(), joint_f.numpy().reshape(N, 18)
 
 
@@ -78,11 +78,13 @@ def test_net_torques_match_torch_with_history_strength_and_clip(net_file):
         x = torch.from_numpy(np.concatenate([err_h, vel_h], axis=-1).reshape(-1, 6))
         with torch.no_grad():
             raw = module(x).numpy().reshape(N, 12)
-        ref = np.clip(strength * raw, -LIMITS, LIMITS)
+        ref = motor_clip(strength * raw, qd[:, 6:])
         np.testing.assert_allclose(torques, ref, rtol=1e-4, atol=1e-3)
         np.testing.assert_allclose(jf[:, 6:], ref, rtol=1e-4, atol=1e-3)
         assert np.all(jf[:, :6] == 0.0)
-        clipped |= bool((np.abs(ref) == LIMITS).any() and (np.abs(ref) < LIMITS).any())
+        lo, hi = motor_bounds(qd[:, 6:])
+        at_bound = (ref == lo) | (ref == hi)
+        clipped |= bool(at_bound.any() and (~at_bound).any())
     assert clipped, "both clipped and unclipped torques must occur"
 
 
@@ -101,7 +103,7 @@ def test_other_activations_read_from_the_modules(tmp_path, act):
     x[..., 0], x[..., 3] = -q[:, 7:], qd[:, 6:]
     with torch.no_grad():
         ref = module(torch.from_numpy(x.reshape(-1, 6))).numpy().reshape(N, 12)
-    np.testing.assert_allclose(torques, np.clip(ref, -LIMITS, LIMITS), rtol=1e-4, atol=1e-4)
+    np.testing.assert_allclose(torques, motor_clip(ref, qd[:, 6:]), rtol=1e-4, atol=1e-4)
 
 
 def test_clear_history_only_for_masked_worlds():

@@ -6,10 +6,11 @@ import warp as wp
 
 from consjump.kernels import actuator, contacts as ck, gate, observations, rewards, terminations
 from consjump.scenes import aliengo
-from tests.reference import quat_to_matrix, random_states, roll_pitch, rotate_inv
+from tests.reference import motor_bounds, motor_clip, quat_to_matrix, random_states, roll_pitch, rotate_inv
 
 N = 64
 DEV = "cpu"
+MOTOR_LIMITS = np.stack([aliengo.TORQUE_LIMITS, aliengo.VELOCITY_LIMITS], 1).astype(np.float32)
 
 
 def arr(x, dtype=float):
@@ -21,8 +22,9 @@ def rng():
     return np.random.default_rng(0)
 
 
-def test_pd_torques_with_latency_match_numpy(rng):
+def test_pd_torques_with_latency_and_torque_speed_limits_match_numpy(rng):
     q, qd = random_states(rng, N)
+    qd[:, 6:] *= 12.0  # joint speeds up to and past the no-load speeds (16-20 rad/s)
     prev = rng.uniform(-1, 1, (N, 12)).astype(np.float32)
     new = rng.uniform(-1, 1, (N, 12)).astype(np.float32)
     delay = rng.integers(0, 5, N).astype(np.int32)
@@ -34,15 +36,21 @@ def test_pd_torques_with_latency_match_numpy(rng):
         joint_f = wp.zeros(N * 18, dtype=float, device=DEV)
         wp.launch(actuator.pd_torques, (N, 12), [
             arr(q.ravel()), arr(qd.ravel()), arr(prev), arr(new), arr(delay, int), substep, kp, kd, arr(strength),
-            arr(offset), arr(aliengo.TORQUE_LIMITS.astype(np.float32)), torques, joint_f], device=DEV)
+            arr(offset), arr(MOTOR_LIMITS, wp.vec2), torques, joint_f], device=DEV)
         target = np.where((substep < delay)[:, None], prev, new)
         ref = strength * (kp * (target + offset - q[:, 7:]) - kd * qd[:, 6:])
-        ref = np.clip(ref, -aliengo.TORQUE_LIMITS, aliengo.TORQUE_LIMITS)
+        ref = motor_clip(ref, qd[:, 6:])
         np.testing.assert_allclose(torques.numpy(), ref, rtol=1e-5, atol=1e-4)
         jf = joint_f.numpy().reshape(N, 18)
         np.testing.assert_allclose(jf[:, 6:], ref, rtol=1e-5, atol=1e-4)
         assert np.all(jf[:, :6] == 0.0)
-    assert (np.abs(ref) == aliengo.TORQUE_LIMITS).any(), "the torque clip was never exercised"
+    lo, hi = motor_bounds(qd[:, 6:])
+    assert (np.abs(ref) == aliengo.TORQUE_LIMITS).any(), "the peak-torque clip was never exercised"
+    at_speed_bound = ((ref == hi) & (hi < aliengo.TORQUE_LIMITS)) | ((ref == lo) & (lo > -aliengo.TORQUE_LIMITS))
+    assert at_speed_bound.any(), "the torque-speed line was never exercised"
+    # at the no-load speed the motor cannot drive further, but it can brake with its peak torque
+    np.testing.assert_allclose(motor_bounds(aliengo.VELOCITY_LIMITS)[1], 0.0)
+    np.testing.assert_allclose(motor_bounds(aliengo.VELOCITY_LIMITS)[0], -aliengo.TORQUE_LIMITS)
 
 
 def test_latch_targets_shifts_and_scales(rng):

@@ -86,7 +86,8 @@ class Simulation:
         n = self.num_envs
         f32 = dict(dtype=float)
         self.nominal_q = wp.array(aliengo.NOMINAL_Q.astype(np.float32), **f32)
-        self.torque_limit = wp.array(aliengo.TORQUE_LIMITS.astype(np.float32), **f32)
+        self.motor_limits = wp.array(np.stack([aliengo.TORQUE_LIMITS, aliengo.VELOCITY_LIMITS], 1).astype(np.float32),
+                                     dtype=wp.vec2)
         self.foot_body_local = wp.array(self.layout.foot_body_local, dtype=int)
         self.shape_kind = wp.array(self.layout.shape_kind, dtype=int)
         self.shape_foot = wp.array(self.layout.shape_foot, dtype=int)
@@ -146,13 +147,13 @@ class Simulation:
         if net is None:
             wp.launch(actuator.pd_torques, (self.num_envs, 12), [
                 s0.joint_q, s0.joint_qd, self.target_prev, self.target_new, self.delay_substeps,
-                k, self.act_cfg.kp, self.act_cfg.kd, self.motor_strength, self.motor_offset, self.torque_limit,
+                k, self.act_cfg.kp, self.act_cfg.kd, self.motor_strength, self.motor_offset, self.motor_limits,
                 self.torques, self.control.joint_f])
             return
         wp.launch(actuator.net_torques, (self.num_envs, 12), [
             s0.joint_q, s0.joint_qd, self.target_prev, self.target_new, self.delay_substeps, k, net.weights,
             net.biases, net.layer_sizes, net.weight_offsets, net.bias_offsets, net.num_layers, net.activation,
-            self.err_hist, self.vel_hist, self.motor_strength, self.motor_offset, self.torque_limit, self.torques,
+            self.err_hist, self.vel_hist, self.motor_strength, self.motor_offset, self.motor_limits, self.torques,
             self.control.joint_f])
 
     def update_contacts(self) -> None:
