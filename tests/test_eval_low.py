@@ -148,6 +148,12 @@ def test_bar_passes_a_pacing_and_jumping_trace_and_fails_on_falls():
     trot[:, 2:4] = torch.as_tensor(cycle(" ".join(["1001"] * 5 + ["0110"] * 5), 6))[:steps, None]
     criteria = check_bar(summarise(Trace(velocity, trot, alive, ~alive[-1], commands, DT), suite))["criteria"]
     assert not criteria["pace_at_low_speed"]["passed"]
+    # hopping with the four feet (nearly) together, like the first GPU policy, agrees on the lateral pairs a
+    # little more than on the diagonal ones (1.0 vs 0.9 here): no pace either
+    hop = contact.clone()
+    hop[:, 2:4] = torch.as_tensor(cycle(" ".join(["1111"] * 3 + ["1010"] + ["0000"] * 6), 6))[:steps, None]
+    criteria = check_bar(summarise(Trace(velocity, hop, alive, ~alive[-1], commands, DT), suite))["criteria"]
+    assert not criteria["pace_at_low_speed"]["passed"]
 
 
 def test_suite_grid_and_validation():

@@ -102,14 +102,16 @@ class LowEvalSuite:
 @dataclass
 class IssueBar:
     """The acceptance bar of issue 4. The pace thresholds are ours (the issue says "pace-like"): at every suite
-    speed in (0, pace_max_speed] the lateral agreement must reach pace_min_agreement and exceed the diagonal one;
-    v_x = 0 is left out (standing agrees on every pair)."""
+    speed in (0, pace_max_speed] the lateral agreement must reach pace_min_agreement and exceed the diagonal one
+    by pace_min_margin (a pronk or a hop, all four feet together, agrees on every pair and is no pace); v_x = 0 is
+    left out (standing agrees on every pair)."""
 
     max_vx_error: float = 0.10  # m/s, mean over the command bins
     max_wz_error: float = 0.15  # rad/s, mean over the command bins
     max_fall_rate: float = 0.02
     pace_max_speed: float = 1.2
     pace_min_agreement: float = 0.7
+    pace_min_margin: float = 0.3
     flight_min_speed: float = 2.0
     min_flight_s: float = 0.15  # episode-mean longest flight at every suite speed >= flight_min_speed
 
@@ -283,7 +285,7 @@ def check_bar(report: dict, bar: IssueBar | None = None) -> dict:
     fast = [r for r in speeds if r["v_x"] >= bar.flight_min_speed]
     pace_ok = [r["lateral_agreement"] is not None and r["diagonal_agreement"] is not None
                and r["lateral_agreement"] >= bar.pace_min_agreement
-               and r["lateral_agreement"] > r["diagonal_agreement"] for r in slow]
+               and r["lateral_agreement"] - r["diagonal_agreement"] >= bar.pace_min_margin for r in slow]
     flights = [r["longest_flight_s"] for r in fast]
     criteria = {
         "tracking_v_x": at_most(s["mean_abs_vx_error"], bar.max_vx_error),
@@ -292,7 +294,8 @@ def check_bar(report: dict, bar: IssueBar | None = None) -> dict:
         "pace_at_low_speed": {
             "value": [{"v_x": r["v_x"], "lateral": r["lateral_agreement"], "diagonal": r["diagonal_agreement"]}
                       for r in slow],
-            "limit": f"lateral >= {bar.pace_min_agreement} and > diagonal at 0 < v_x <= {bar.pace_max_speed}",
+            "limit": f"lateral >= {bar.pace_min_agreement} and >= diagonal + {bar.pace_min_margin} at "
+                     f"0 < v_x <= {bar.pace_max_speed}",
             "passed": bool(slow) and all(pace_ok)},
         "flight_at_high_speed": {
             "value": [{"v_x": r["v_x"], "longest_flight_s": f} for r, f in zip(fast, flights)],
