@@ -10,17 +10,14 @@ origin, the robot starts there facing +x and the gate plane is x = gate x.
 import warp as wp
 
 from consjump.kernels.frames import (
-    base_ang_vel_world,
     base_heading,
     base_lin_vel_world,
     base_pos,
-    base_quat,
-    joint_pos,
     joint_vel,
-    projected_gravity,
 )
 from consjump.kernels.gate import (GATE_PARAMS, NUM_BARS, bar_centre_and_half_extents, gate_direction,
                                    yaw_alignment)
+from consjump.kernels.observations import write_proprioception
 
 POLICY_DIM = 38  # w 3, g 3, q 12, qd 12, dphi_z 1, d_BG 3, a_H_{t-1} 2, l_out, l_in
 CRITIC_DIM = 41  # + base linear velocity (world frame)
@@ -334,20 +331,12 @@ def high_level_observations(
     """o_H (SPEC eq. 8): w and g in the base frame and q - q_nominal, qd as the low level sees them; d_BG (unit,
     world frame), dphi_z, a_H_{t-1} (raw), l_out, l_in. The critic adds the base linear velocity (world frame)."""
     w = wp.tid()
-    q = base_quat(joint_q, w)
-    ang = wp.quat_rotate_inv(q, base_ang_vel_world(joint_qd, w))
-    g = projected_gravity(q)
+    write_proprioception(joint_q, joint_qd, nominal_q, policy_obs, w)
     v = base_lin_vel_world(joint_qd, w)
     d = gate_direction(joint_q, gate, w)
-    heading = base_heading(joint_q, w)
     for i in range(3):
-        policy_obs[w, i] = ang[i]
-        policy_obs[w, 3 + i] = g[i]
         policy_obs[w, 31 + i] = d[i]
-    for j in range(12):
-        policy_obs[w, 6 + j] = joint_pos(joint_q, w, j) - nominal_q[j]
-        policy_obs[w, 18 + j] = joint_vel(joint_qd, w, j)
-    policy_obs[w, 30] = yaw_alignment(d, v, heading)
+    policy_obs[w, 30] = yaw_alignment(d, v, base_heading(joint_q, w))
     policy_obs[w, 34] = last_actions[w, 0]
     policy_obs[w, 35] = last_actions[w, 1]
     policy_obs[w, 36] = gate[w, 3]

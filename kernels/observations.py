@@ -21,6 +21,30 @@ POLICY_DIM = 45
 CRITIC_DIM = 48
 
 
+PROPRIO_DIM = 30
+
+
+@wp.func
+def write_proprioception(
+    joint_q: wp.array(dtype=float),
+    joint_qd: wp.array(dtype=float),
+    nominal_q: wp.array(dtype=float),
+    obs: wp.array2d(dtype=float),
+    w: int,
+):
+    """obs[w, 0:30] = base angular velocity (base frame), projected gravity, q - q_nominal, qd: the proprioception
+    both levels observe, in the same order."""
+    q = base_quat(joint_q, w)
+    ang = wp.quat_rotate_inv(q, base_ang_vel_world(joint_qd, w))
+    g = projected_gravity(q)
+    for i in range(3):
+        obs[w, i] = ang[i]
+        obs[w, 3 + i] = g[i]
+    for j in range(12):
+        obs[w, 6 + j] = joint_pos(joint_q, w, j) - nominal_q[j]
+        obs[w, 18 + j] = joint_vel(joint_qd, w, j)
+
+
 @wp.kernel
 def low_level_observations(
     joint_q: wp.array(dtype=float),
@@ -32,18 +56,12 @@ def low_level_observations(
     critic_obs: wp.array2d(dtype=float),
 ):
     w = wp.tid()
-    q = base_quat(joint_q, w)
-    ang = wp.quat_rotate_inv(q, base_ang_vel_world(joint_qd, w))
-    lin = wp.quat_rotate_inv(q, base_lin_vel_world(joint_qd, w))
-    g = projected_gravity(q)
+    write_proprioception(joint_q, joint_qd, nominal_q, policy_obs, w)
+    lin = wp.quat_rotate_inv(base_quat(joint_q, w), base_lin_vel_world(joint_qd, w))
     for i in range(3):
-        policy_obs[w, i] = ang[i]
-        policy_obs[w, 3 + i] = g[i]
         policy_obs[w, 42 + i] = commands[w, i]
     for j in range(12):
-        policy_obs[w, 6 + j] = joint_pos(joint_q, w, j) - nominal_q[j]
-        policy_obs[w, 18 + j] = joint_vel(joint_qd, w, j)
-        policy_obs[w, 30 + j] = last_actions[w, j]
+        policy_obs[w, PROPRIO_DIM + j] = last_actions[w, j]
     for i in range(POLICY_DIM):
         critic_obs[w, i] = policy_obs[w, i]
     for i in range(3):
