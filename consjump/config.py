@@ -74,6 +74,9 @@ class RewardConfig:
     style_ratio: float = 0.2  # applied by AMPPPO (training.amp) to the discriminator's style reward
     reg_ratio: float = 0.5
     tracking_sharpness: float = 4.0  # the 4 in exp(-4 |error|^2)
+    # feet_air_height is scaled by a ramp of the commanded v_x, 0 below lo and 1 above hi (our choice: the first
+    # GPU run hopped at every speed for SPEC's ungated term); (0.0, 0.0) is SPEC's ungated term.
+    air_command_ramp: tuple[float, float] = (1.2, 2.0)
 
 
 @dataclass
@@ -107,6 +110,9 @@ class LowLevelEnvConfig:
             raise ValueError(f"sim.num_envs must be positive, got {s.num_envs}")
         if s.substeps <= 0 or s.control_dt <= 0:
             raise ValueError(f"sim.substeps and sim.control_dt must be positive, got {s.substeps}, {s.control_dt}")
+        lo, hi = self.rewards.air_command_ramp
+        if lo > hi:
+            raise ValueError(f"rewards.air_command_ramp: lower end {lo} above upper end {hi}")
         unknown = set(self.rewards.weights) - {name for name, _, _ in TERMS}
         if unknown:
             raise ValueError(f"rewards.weights: unknown terms {sorted(unknown)}")

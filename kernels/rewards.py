@@ -14,13 +14,24 @@ REGULARISATION = 1
 TERMS = (
     ("track_lin_vel_xy", TASK, 1.0),  # exp(-4 |v_cmd_xy - v_xy|^2)
     ("track_ang_vel_z", TASK, 0.5),  # exp(-4 (w_cmd_z - w_z)^2)
-    ("feet_air_height", TASK, 2.4),  # m_air * sum_i h_foot_i
+    ("feet_air_height", TASK, 2.4),  # m_air * sum_i h_foot_i * ramp(commanded v_x), see air_command_ramp
     ("torques", REGULARISATION, -1.0e-5),  # ||tau||^2
     ("action_rate", REGULARISATION, -0.01),  # ||a_t - a_{t-1}||^2
     ("joint_acc", REGULARISATION, -2.5e-7),  # ||qdd||^2
 )
 TERM_NAMES = tuple(t[0] for t in TERMS)
 NUM_TERMS = len(TERMS)
+
+
+@wp.func
+def air_command_ramp(v_cmd: float, lo: float, hi: float) -> float:
+    """0 at commanded v_x <= lo, 1 at >= hi, linear between: the flight reward pays only where SPEC expects a
+    running jump (1.42 .. 2.40 m/s), so it cannot buy hopping at pace speeds. lo = hi = 0 is SPEC's ungated term."""
+    if v_cmd >= hi:
+        return 1.0
+    if v_cmd <= lo:
+        return 0.0
+    return (v_cmd - lo) / (hi - lo)
 
 
 @wp.kernel
@@ -36,6 +47,8 @@ def low_level_rewards(
     last_actions: wp.array2d(dtype=float),
     control_dt: float,
     tracking_sharpness: float,
+    air_ramp_lo: float,
+    air_ramp_hi: float,
     weights: wp.array(dtype=float),
     groups: wp.array(dtype=int),
     task_ratio: float,
@@ -66,7 +79,7 @@ def low_level_rewards(
     raw = wp.vector(
         wp.exp(-tracking_sharpness * (ex * ex + ey * ey)),
         wp.exp(-tracking_sharpness * ez * ez),
-        all_feet_air[w] * heights,
+        all_feet_air[w] * heights * air_command_ramp(commands[w, 0], air_ramp_lo, air_ramp_hi),
         tau2,
         rate2,
         acc2,

@@ -167,26 +167,26 @@ def test_amp_state_matches_numpy(rng):
 def test_low_level_rewards_term_by_term(rng):
     q, qd = random_states(rng, N)
     qd_prev = rng.normal(size=(N, 12)).astype(np.float32)
-    cmd = rng.uniform(-1, 2, (N, 3)).astype(np.float32)
+    cmd = rng.uniform(-1, 2.6, (N, 3)).astype(np.float32)
     h = rng.uniform(0, 0.3, (N, 4)).astype(np.float32)
     air = (rng.random(N) < 0.5).astype(np.float32)
     tau = rng.normal(scale=20, size=(N, 12)).astype(np.float32)
     a, a_prev = rng.normal(size=(2, N, 12)).astype(np.float32)
     weights = np.array([w for _, _, w in rewards.TERMS], np.float32) * rng.uniform(0.5, 2.0, rewards.NUM_TERMS)
     groups = np.array([g for _, g, _ in rewards.TERMS], np.int32)
-    dt, sharp, r_task, r_reg = 0.02, 4.0, 0.8, 0.5
+    dt, sharp, r_task, r_reg, ramp_lo, ramp_hi = 0.02, 4.0, 0.8, 0.5, 1.2, 2.0
     terms = wp.zeros((N, rewards.NUM_TERMS), dtype=float, device=DEV)
     rew = wp.zeros(N, dtype=float, device=DEV)
     sums = wp.array(np.ones((N, rewards.NUM_TERMS), np.float32), dtype=float, device=DEV)
     wp.launch(rewards.low_level_rewards, N, [
         arr(q.ravel()), arr(qd.ravel()), arr(qd_prev), arr(cmd), arr(h), arr(air), arr(tau), arr(a), arr(a_prev), dt,
-        sharp, arr(weights), arr(groups, int), r_task, r_reg, terms, rew, sums], device=DEV)
+        sharp, ramp_lo, ramp_hi, arr(weights), arr(groups, int), r_task, r_reg, terms, rew, sums], device=DEV)
     v = rotate_inv(q[:, 3:7], qd[:, :3])
     om = rotate_inv(q[:, 3:7], qd[:, 3:6])
     raw = np.stack([
         np.exp(-4 * ((cmd[:, 0] - v[:, 0]) ** 2 + (cmd[:, 1] - v[:, 1]) ** 2)),
         np.exp(-4 * (cmd[:, 2] - om[:, 2]) ** 2),
-        air * h.sum(1),
+        air * h.sum(1) * np.clip((cmd[:, 0] - ramp_lo) / (ramp_hi - ramp_lo), 0.0, 1.0),
         (tau ** 2).sum(1),
         ((a - a_prev) ** 2).sum(1),
         (((qd[:, 6:] - qd_prev) / dt) ** 2).sum(1),

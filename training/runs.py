@@ -18,6 +18,8 @@ import re
 import subprocess
 import sys
 
+import torch
+
 from consjump.atomic import write_json
 from consjump.config import parse_override
 
@@ -92,6 +94,10 @@ def latest_checkpoint(root: str, load_run: str | None = None) -> str:
 def learn(runner, run_dir: str | None, iterations: int, resume_from: str | None) -> None:
     """runner.learn with resume (the loaded iteration is not repeated) and a checkpoint on Ctrl-C into run_dir (rank
     0's; None on the other ranks, which stop without saving). Every rank loads resume_from, so all start alike."""
+    if str(runner.device).startswith("cuda"):
+        # TF32 matmuls: the PPO and discriminator updates are most of an iteration's time on the GPU, and RL
+        # gradients do not need full FP32 mantissas (Isaac Lab's trainers leave this to the user; we choose it).
+        torch.backends.cuda.matmul.allow_tf32 = True
     if resume_from is not None:
         runner.load(resume_from)
         runner.current_learning_iteration += 1

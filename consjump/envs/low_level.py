@@ -129,8 +129,9 @@ class LowLevelEnv:
         s.physics_step()
         wp.launch(rewards.low_level_rewards, n, [
             s.state_0.joint_q, s.state_0.joint_qd, self.joint_qd_prev, self.commands, s.foot_height, s.all_feet_air,
-            s.torques, s.actions, self.last_actions, self.control_dt, rc.tracking_sharpness, self.reward_weights,
-            self.reward_groups, rc.task_ratio, rc.reg_ratio, self.terms, self.reward, self.episode_sums])
+            s.torques, s.actions, self.last_actions, self.control_dt, rc.tracking_sharpness,
+            *map(float, rc.air_command_ramp), self.reward_weights, self.reward_groups, rc.task_ratio, rc.reg_ratio,
+            self.terms, self.reward, self.episode_sums])
         wp.launch(terminations.low_level_terminations, n, [
             s.state_0.joint_q, s.state_0.joint_qd, s.fall_contact, tc.max_tilt, self.max_episode_length,
             self.episode_length, self.terminated, self.truncated, self.done, self.non_finite,
