@@ -1,21 +1,39 @@
 #!/usr/bin/env bash
 # One resumable training chunk on the device machine (TRAINING.md): `consjump train low|high` for at most
-# BUDGET_S seconds, stopped by SIGINT (which saves model_<it>.pt), into $OUT/<task>/<run>/, log in $OUT/train.log.
-# usage: TASK=low BUDGET_S=500 [RESUME=path/model_N.pt] [ARGS="--set ..."] bash benchmarks/gpu_train_chunk.sh
+# BUDGET_S seconds, stopped by SIGINT (which saves model_<it>.pt). Runs live under KEEP (default /tmp/keep, which
+# the device machine keeps between calls while it stays warm); a chunk resumes from the newest checkpoint there
+# (or from RESUME, e.g. a carried file after the machine went cold). The newest run's last checkpoint, config and
+# TensorBoard events are copied to $OUT/<task>/<run>/, the log to $OUT/train_<task>.log.
+# usage: TASK=low|high BUDGET_S=500 [NUM_ENVS=4096] [RESUME=path/model_N.pt] [ARGS="--set ..."] \
+#        bash benchmarks/gpu_train_chunk.sh
+# TASK=high trains over the newest low-level checkpoint under KEEP unless ARGS gives --low.
 # Run it from /tmp (cd there first): in the checkout's root, `python3 -m consjump` would import the source tree,
 # whose kernels/ and scenes/ folders are only mapped into the package by the installed copy.
 set -uo pipefail
 OUT=${OUT:?set OUT}
 TASK=${TASK:-low}
-mkdir -p "$OUT"
+KEEP=${KEEP:-/tmp/keep}
+mkdir -p "$OUT/$TASK" "$KEEP/$TASK"
+newest() { ls -t "$KEEP/$1"/*/model_*.pt 2>/dev/null | head -1; }
+RESUME=${RESUME:-$(newest "$TASK")}
 RESUME_ARGS=()
-[ -n "${RESUME:-}" ] && RESUME_ARGS=(--checkpoint "$RESUME")
+[ -n "$RESUME" ] && RESUME_ARGS=(--checkpoint "$RESUME") && echo "resuming from $RESUME"
+LOW_ARGS=()
+if [ "$TASK" = high ] && [[ "${ARGS:-}" != *--low* ]]; then
+  LOW=$(newest low); [ -n "$LOW" ] || { echo "no low-level checkpoint under $KEEP/low: pass ARGS=--low FILE"; exit 2; }
+  LOW_ARGS=(--low "$LOW") && echo "frozen low level: $LOW"
+fi
 # shellcheck disable=SC2086
 timeout -s INT "${BUDGET_S:-500}" python3 -m consjump train "$TASK" --device "${DEVICE:-cuda}" \
-  --num-envs "${NUM_ENVS:-8192}" --max-iterations 1000000 --run-name "${RUN_NAME:-gpu}" --log-root "$OUT/$TASK" \
-  --runner-set save_interval=1000000 "${RESUME_ARGS[@]}" ${ARGS:-} > "$OUT/train.log" 2>&1
+  --num-envs "${NUM_ENVS:-4096}" --max-iterations 1000000 --run-name "${RUN_NAME:-gpu}" --log-root "$KEEP/$TASK" \
+  --runner-set save_interval=1000000 "${RESUME_ARGS[@]}" "${LOW_ARGS[@]}" ${ARGS:-} > "$OUT/train_$TASK.log" 2>&1
 status=$?
 [ "$status" -eq 124 ] && status=0  # the budget ran out and SIGINT saved the checkpoint: the planned ending
-grep -E "Learning iteration|Mean reward|Mean episode length|/reward/|/termination/|amp_d_|interrupted" \
-  "$OUT/train.log" | tail -24
+last=$(newest "$TASK")
+if [ -n "$last" ]; then
+  run=$(dirname "$last"); dest="$OUT/$TASK/$(basename "$run")"; mkdir -p "$dest"
+  cp "$last" "$run/config.json" "$dest/"; cp "$run"/events.out.tfevents.* "$dest/" 2>/dev/null
+fi
+grep -E "Learning iteration|Mean reward|Mean episode length|/reward/|/termination/|amp_d_|style|interrupted" \
+  "$OUT/train_$TASK.log" | tail -30
 exit $status
