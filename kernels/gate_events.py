@@ -29,6 +29,11 @@ REWARD_TERMS = (
     ("yaw_rectification", -0.15),  # dphi_z
     ("energy", -3.0e-5),  # sum over the inner steps of (tau . qd)^2
     ("action_limits", -8.0),  # sum over actions of max(0, a - max, min - a)
+    # 1 on the high-level step of passage, else 0. Our addition (SPEC's table has no passage term): with SPEC's
+    # terms alone a passage loses reward, since the bound that carries the robot through costs ~20 per step in
+    # energy against ~2 of centre tracking (measured with the shipped low level), so PPO learned to walk at 1 m/s
+    # into the frame. The weight pays for ~1 s of that bound. 0.0 restores SPEC's table.
+    ("passage", 300.0),
 )
 REWARD_NAMES = tuple(name for name, _ in REWARD_TERMS)
 NUM_REWARDS = len(REWARD_TERMS)
@@ -54,11 +59,12 @@ EP_NAMES = (
     "air_run",  # s of the current all-feet-air stretch
     "air_start_x",  # base x when the current stretch began
     "since_passage",  # s since passage
+    "passage_paid",  # the passage term has paid out in this episode
 )
 NUM_EP = len(EP_NAMES)
 NUM_STATS = EP_NAMES.index("ended")
 (PASSED, MISSED, FELL, TIMEOUT, COLLISIONS, CONTACT_TIME, AIRBORNE, TAKE_OFF, PEAK_SPEED, MIN_CLEARANCE, CROSS_Y,
- CROSS_Z, TIME, ENDED, IN_CONTACT, AIR_RUN, AIR_START_X, SINCE_PASSAGE) = range(NUM_EP)
+ CROSS_Z, TIME, ENDED, IN_CONTACT, AIR_RUN, AIR_START_X, SINCE_PASSAGE, PASSAGE_PAID) = range(NUM_EP)
 CLEARANCE_INIT = 1.0e3
 
 
@@ -261,7 +267,12 @@ def end_step(
     d = reward_direction(joint_q, gate, w, ep[w, PASSED])
     v = base_lin_vel_world(joint_qd, w)
     heading = base_heading(joint_q, w)
-    raw = wp.vector(wp.dot(v, d), yaw_alignment(d, v, heading), energy[w], limit_excess[w], length=4, dtype=float)
+    passage = float(0.0)
+    if ep[w, PASSED] != 0.0 and ep[w, PASSAGE_PAID] == 0.0:
+        passage = 1.0
+        ep[w, PASSAGE_PAID] = 1.0
+    raw = wp.vector(wp.dot(v, d), yaw_alignment(d, v, heading), energy[w], limit_excess[w], passage, length=5,
+                    dtype=float)
     r = float(0.0)
     for i in range(NUM_REWARDS):
         t = weights[i] * raw[i]

@@ -262,11 +262,13 @@ def test_rewards_and_episode_ends_match_numpy(rng):
     flags = rng.integers(0, 2, (n, 3))
     ep[:, ge.PASSED], ep[:, ge.FELL], ep[:, ge.MISSED] = flags.T
     ep[:, ge.ENDED] = np.maximum(flags[:, 1], rng.integers(0, 2, n))
+    paid_before = rng.integers(0, 2, n) * flags[:, 0]  # the passage term pays once, on the first step after passage
+    ep[:, ge.PASSAGE_PAID] = paid_before
     length = rng.integers(0, 80, n).astype(np.int32)
     weights = np.array([w for _, w in ge.REWARD_TERMS], np.float32)
     out = {k: wp.zeros(n, dtype=float, device=DEV) for k in ("reward", "terminated", "truncated", "done")}
-    terms = wp.zeros((n, 4), dtype=float, device=DEV)
-    sums = arr(np.ones((n, 4), np.float32))
+    terms = wp.zeros((n, ge.NUM_REWARDS), dtype=float, device=DEV)
+    sums = arr(np.ones((n, ge.NUM_REWARDS), np.float32))
     last = wp.zeros((n, 2), dtype=float, device=DEV)
     ep_wp, len_wp = arr(ep), arr(length, int)
     wp.launch(ge.end_step, n, [arr(q.ravel()), arr(qd.ravel()), arr(gate), arr(actions), arr(energy), arr(excess),
@@ -276,7 +278,8 @@ def test_rewards_and_episode_ends_match_numpy(rng):
     d = rel / np.linalg.norm(rel, axis=1, keepdims=True)
     d[flags[:, 0] == 1] = [1.0, 0.0, 0.0]
     v = qd[:, :3]
-    raw = np.stack([(v * d).sum(1), yaw_angle(d, v), energy, excess], 1)
+    passage = (flags[:, 0] == 1) & (paid_before == 0)
+    raw = np.stack([(v * d).sum(1), yaw_angle(d, v), energy, excess, passage], 1)
     np.testing.assert_allclose(terms.numpy(), raw * weights, rtol=1e-4, atol=1e-4)
     np.testing.assert_allclose(out["reward"].numpy(), (raw * weights).sum(1), rtol=1e-4, atol=1e-3)
     np.testing.assert_allclose(sums.numpy(), 1 + raw * weights, rtol=1e-4, atol=1e-3)
@@ -289,6 +292,7 @@ def test_rewards_and_episode_ends_match_numpy(rng):
     np.testing.assert_array_equal(out["done"].numpy(), term | trunc)
     timeout = ep_wp.numpy()[:, ge.TIMEOUT]
     np.testing.assert_array_equal(timeout, trunc & (ep[:, ge.ENDED] == 0))
+    np.testing.assert_array_equal(ep_wp.numpy()[:, ge.PASSAGE_PAID], flags[:, 0])
 
 
 def test_centre_tracking_on_a_staged_approach():
@@ -298,15 +302,15 @@ def test_centre_tracking_on_a_staged_approach():
     qd = np.zeros((1, 18), np.float32)
     qd[0, 0] = 1.0
     gate = np.array([[2.0, 0.0, 0.55, 0.9, 0.7, 0.05]], np.float32)
-    terms = wp.zeros((1, 4), dtype=float, device=DEV)
+    terms = wp.zeros((1, ge.NUM_REWARDS), dtype=float, device=DEV)
     scratch = [wp.zeros(1, dtype=float, device=DEV) for _ in range(4)]
     wp.launch(ge.end_step, 1, [arr(q.ravel()), arr(qd.ravel()), arr(gate), arr(np.array([[1.0, 0.0]], np.float32)),
                                arr(np.zeros(1, np.float32)), arr(np.zeros(1, np.float32)),
                                arr(np.array([w for _, w in ge.REWARD_TERMS], np.float32)), 80, 1,
                                wp.zeros(1, dtype=int, device=DEV), wp.zeros((1, ge.NUM_EP), dtype=float, device=DEV),
                                wp.zeros((1, 2), dtype=float, device=DEV), terms, scratch[0],
-                               wp.zeros((1, 4), dtype=float, device=DEV), *scratch[1:]], device=DEV)
-    np.testing.assert_allclose(terms.numpy()[0], [2.2, 0.0, 0.0, 0.0], atol=1e-6)
+                               wp.zeros((1, ge.NUM_REWARDS), dtype=float, device=DEV), *scratch[1:]], device=DEV)
+    np.testing.assert_allclose(terms.numpy()[0], [2.2, 0.0, 0.0, 0.0, 0.0], atol=1e-6)
 
 
 def test_gate_sampling_stays_in_the_spec_ranges():
