@@ -23,7 +23,8 @@ def main(low_checkpoint: str) -> None:
     cfg.low.sim.num_envs = len(SPEEDS) * TRIALS
     env = GateEnv(cfg, load_low_level_policy(low_checkpoint, device=torch.device("cpu")))
     speeds = torch.tensor(SPEEDS).repeat_interleave(TRIALS)
-    actions = torch.stack([speeds, torch.zeros_like(speeds)], 1)
+    offset = torch.tensor(cfg.actions.offset)
+    actions = torch.stack([speeds, torch.zeros_like(speeds)], 1) - offset  # command = action + offset
     sums = torch.zeros(env.num_envs, len(env.reward_names))
     steps = torch.zeros(env.num_envs)
     alive = torch.ones(env.num_envs, dtype=torch.bool)

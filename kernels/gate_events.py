@@ -97,17 +97,19 @@ def sample_gates(
 @wp.kernel
 def begin_step(
     actions: wp.array2d(dtype=float),
+    offset: wp.vec2,
     a_min: wp.vec2,
     a_max: wp.vec2,
     held: wp.array2d(dtype=float),
     limit_excess: wp.array(dtype=float),
     energy: wp.array(dtype=float),
 ):
-    """Held command = action clipped to the limits (the low level knows no other range); the excess is penalised."""
+    """Held command = action + offset, clipped to the limits (the low level knows no other range); the excess is
+    penalised."""
     w = wp.tid()
     excess = float(0.0)
     for i in range(NUM_ACTIONS):
-        a = actions[w, i]
+        a = actions[w, i] + offset[i]
         excess += wp.max(0.0, wp.max(a - a_max[i], a_min[i] - a))
         held[w, i] = wp.clamp(a, a_min[i], a_max[i])
     limit_excess[w] = excess

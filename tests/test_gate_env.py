@@ -76,7 +76,8 @@ def test_low_level_called_five_times_per_step_with_the_held_command(spy_env):
         spy.calls.clear()
         env.step(a)
         assert len(spy.calls) == 5
-        held = torch.stack([a[:, 0].clamp(0.0, 2.4), torch.zeros(2), a[:, 1].clamp(-1.57, 1.57)], 1)
+        cmd = a + torch.tensor(env.cfg.actions.offset)  # command = policy output + offset
+        held = torch.stack([cmd[:, 0].clamp(0.0, 2.4), torch.zeros(2), cmd[:, 1].clamp(-1.57, 1.57)], 1)
         for obs in spy.calls:
             assert obs.shape == (2, 45)
             torch.testing.assert_close(obs[:, 42:45], held)
@@ -84,10 +85,10 @@ def test_low_level_called_five_times_per_step_with_the_held_command(spy_env):
         assert env.inner_trace["base_pos"].shape == (5, 2, 3)
 
 
-def test_action_limit_penalty_uses_the_raw_action(spy_env):
+def test_action_limit_penalty_uses_the_unclipped_command(spy_env):
     env, _ = spy_env
     env.reset_with_gates(GATES)
-    env.step(torch.tensor([[3.0, 0.0], [1.0, -2.0]]))
+    env.step(torch.tensor([[3.0, 0.0], [1.0, -2.0]]) - torch.tensor(env.cfg.actions.offset))
     limits = env.terms_t[:, ge.REWARD_NAMES.index("action_limits")]
     torch.testing.assert_close(limits, torch.tensor([-8.0 * 0.6, -8.0 * 0.43]), rtol=1e-4, atol=1e-4)
 

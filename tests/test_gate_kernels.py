@@ -83,13 +83,15 @@ def test_staged_pose_facing_the_gate():
 def test_begin_step_clips_the_command_and_measures_the_excess(rng):
     n = 64
     a = rng.uniform(-4, 4, (n, 2)).astype(np.float32)
-    lo, hi = np.array([0.0, -1.57]), np.array([2.4, 1.57])
+    lo, hi, offset = np.array([0.0, -1.57]), np.array([2.4, 1.57]), np.array([1.2, 0.1], np.float32)
     held = wp.zeros((n, 2), dtype=float, device=DEV)
     excess = wp.zeros(n, dtype=float, device=DEV)
     energy = arr(np.ones(n, np.float32))
-    wp.launch(ge.begin_step, n, [arr(a), wp.vec2(*lo), wp.vec2(*hi), held, excess, energy], device=DEV)
-    np.testing.assert_allclose(held.numpy(), np.clip(a, lo, hi), rtol=1e-6)
-    ref = np.maximum(0, np.maximum(a - hi, lo - a)).sum(1)
+    wp.launch(ge.begin_step, n, [arr(a), wp.vec2(*offset), wp.vec2(*lo), wp.vec2(*hi), held, excess, energy],
+              device=DEV)
+    cmd = a + offset
+    np.testing.assert_allclose(held.numpy(), np.clip(cmd, lo, hi), rtol=1e-6)
+    ref = np.maximum(0, np.maximum(cmd - hi, lo - cmd)).sum(1)
     np.testing.assert_allclose(excess.numpy(), ref, rtol=1e-5, atol=1e-6)
     assert (ref > 0).any() and (ref == 0).any()
     assert (energy.numpy() == 0).all()

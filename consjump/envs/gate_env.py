@@ -34,6 +34,10 @@ class ActionLimitConfig:
 
     v_x: tuple[float, float] = (0.0, 2.4)
     w_z: tuple[float, float] = (-1.57, 1.57)
+    # command = policy output + offset (v_x, w_z). Our choice: centred on 1.2 m/s, the initial exploration reaches
+    # the bounding speeds (>= 1.4 m/s) that carry the robot through; from 0 the action noise collapsed (std 0.5 ->
+    # 0.1 in 200 iterations) while the policy only ever walked.
+    offset: tuple[float, float] = (1.2, 0.0)
 
 
 @dataclass
@@ -271,7 +275,8 @@ class GateEnv:
         a, e, s, n = self.cfg.actions, self.cfg.episode, self.sim, self.num_envs
         inner = []
         with wp.ScopedDevice(self.wp_device):
-            wp.launch(ge.begin_step, n, [self.actions, wp.vec2(a.v_x[0], a.w_z[0]), wp.vec2(a.v_x[1], a.w_z[1]),
+            wp.launch(ge.begin_step, n, [self.actions, wp.vec2(*a.offset), wp.vec2(a.v_x[0], a.w_z[0]),
+                                         wp.vec2(a.v_x[1], a.w_z[1]),
                                          self.held, self.limit_excess, self.energy])
             for k in range(self.cfg.decimation):
                 wp.launch(ge.hold_command, n, [self.held, self.low.commands, self.low.policy_obs])
