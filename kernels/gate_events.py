@@ -30,10 +30,11 @@ REWARD_TERMS = (
     ("energy", -3.0e-5),  # sum over the inner steps of (tau . qd)^2
     ("action_limits", -8.0),  # sum over actions of max(0, a - max, min - a)
     # 1 on the high-level step of passage, else 0. Our addition (SPEC's table has no passage term): with SPEC's
-    # terms alone a passage loses reward, since the bound that carries the robot through costs ~20 per step in
-    # energy against ~2 of centre tracking (measured with the shipped low level), so PPO learned to walk at 1 m/s
-    # into the frame. The weight pays for ~1 s of that bound. 0.0 restores SPEC's table.
-    ("passage", 300.0),
+    # terms alone a passage loses reward, since the bound that carries the robot through costs ~22 per step in
+    # energy against ~2 of centre tracking (benchmarks/gate_reward_by_speed.py, shipped low level), so PPO learned
+    # to walk at 1 m/s into the frame. The weight pays for a bound over the longest approach (6 m at 2 m/s, ~30
+    # steps); with 300 the first passes (5% of episodes) were unlearnt for slower walking. 0.0: SPEC's table.
+    ("passage", 1000.0),
 )
 REWARD_NAMES = tuple(name for name, _ in REWARD_TERMS)
 NUM_REWARDS = len(REWARD_TERMS)
