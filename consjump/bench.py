@@ -78,7 +78,8 @@ def bench_env(cfg: LowLevelEnvConfig, steps: int) -> dict:
     actions.zero_()
     standing = _rate(lambda: env.step(actions), steps, env.num_envs, dev)
     out = {"build_s": build_s, "first_step_s": first_step_s, "env_steps_per_s": rate,
-           "standing_env_steps_per_s": standing, "non_finite_resets": env.non_finite_resets}
+           "standing_env_steps_per_s": standing, "non_finite_resets": env.non_finite_resets,
+           "epa_horizon_events": env.sim.epa_horizon_events}
     if mem0 is not None:
         out["gpu_mem_mib_per_1000_worlds"] = (mem1 - mem0) / 2**20 / env.num_envs * 1000
     return out
@@ -101,4 +102,5 @@ def run_bench(cfg: LowLevelEnvConfig, steps: int) -> dict:
         "full_standing_over_bare": env["standing_env_steps_per_s"] / bare,
         "gpu_mem_mib_per_1000_worlds": env.get("gpu_mem_mib_per_1000_worlds"),
         "non_finite_resets": env["non_finite_resets"],
+        "epa_horizon_events": env["epa_horizon_events"],
     }

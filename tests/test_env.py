@@ -208,6 +208,22 @@ def test_gate_moves_for_a_subset_without_rebuilding(gate_env):
     np.testing.assert_allclose(env.sim.gate.numpy()[0], [3.0, 0.0, 0.5, 0.8, 0.6, 0.05], rtol=1e-6)
 
 
+def test_epa_horizon_events_are_counted_and_capacity_overflows_still_fail():
+    import mujoco_warp
+
+    env = LowLevelEnv(quiet_cfg(3))
+    epa, narrow = int(mujoco_warp.OverflowType.EPA_HORIZON), int(mujoco_warp.OverflowType.NARROWPHASE)
+    env.sim.overflow.assign(np.array([epa, 0, epa], np.int32))
+    env.sim.check_overflow()  # a skipped convex pair is not a capacity: no error
+    assert env.sim.epa_horizon_events == 2
+    env.sim.check_overflow()  # the accumulator was cleared: nothing counted twice
+    assert env.sim.epa_horizon_events == 2
+    env.sim.overflow.assign(np.array([0, epa | narrow, 0], np.int32))
+    with pytest.raises(RuntimeError, match=r"overflow in 1 world\(s\) \(first: \[1\].*NARROWPHASE"):
+        env.sim.check_overflow()
+    assert env.sim.epa_horizon_events == 3
+
+
 def test_contact_overflow_fails_loudly():
     cfg = quiet_cfg(2)
     cfg.sim.nconmax = 2  # four feet need four contact points

@@ -112,6 +112,7 @@ class Simulation:
         self.foot_pos_base = wp.zeros((n, 4), dtype=wp.vec3)
         self.foot_height = wp.zeros((n, 4), **f32)
         self.overflow = wp.zeros(n, dtype=wp.int32)
+        self.epa_horizon_events = 0  # see check_overflow
         self.reset_mask = wp.zeros(n + 1, dtype=wp.bool)  # last entry: the shared world -1, never reset
         self.gate = wp.zeros((n, GATE_PARAMS), **f32)
         self.gate_shape_start = wp.array(self.layout.gate_shape_start, dtype=int)
@@ -185,16 +186,25 @@ class Simulation:
 
     # -- host-side checks and model edits -----------------------------------------------------------------------
     def check_overflow(self) -> None:
-        """Fail loudly when a world dropped contacts or constraint rows since the last check."""
+        """Fail loudly when a world dropped contacts or constraint rows since the last check. An EPA horizon
+        overflow is not a capacity: MuJoCo Warp's EPA (penetration depth of a convex pair, e.g. a capsule in a gate
+        bar) gave up on a degenerate polytope and skipped that one pair for that substep, with a fixed buffer no
+        setting raises; it is counted in `epa_horizon_events` (worlds x checks) and the run goes on."""
         bits = self.overflow.numpy()
-        if bits.any():
-            worlds = np.nonzero(bits)[0]
+        if not bits.any():
+            return
+        epa = int(mujoco_warp.OverflowType.EPA_HORIZON)
+        self.epa_horizon_events += int(np.count_nonzero(bits & epa))
+        fatal = bits & ~epa
+        self.overflow.zero_()
+        if fatal.any():
+            worlds = np.nonzero(fatal)[0]
             flags = [*mujoco_warp.OverflowType, *newton.solvers.SolverMuJoCo.OverflowBits]
-            names = [f.name for f in flags if int(bits[worlds[0]]) & int(f)]
+            names = [f.name for f in flags if int(fatal[worlds[0]]) & int(f)]
             data = self.solver.mjw_data
             raise RuntimeError(
                 f"contact/constraint capacity overflow in {len(worlds)} world(s) (first: {worlds[:8].tolist()}, "
-                f"bits {int(bits[worlds[0]]):#x} {names}); raise sim.nconmax (now {self.cfg.nconmax}, "
+                f"bits {int(fatal[worlds[0]]):#x} {names}); raise sim.nconmax (now {self.cfg.nconmax}, "
                 f"{data.naconmax // data.nworld} per world after MuJoCo Warp's rounding) or sim.njmax "
                 f"(now {self.cfg.njmax})")
 
