@@ -1,12 +1,13 @@
 """The high-level reward terms per 10 Hz step when the gate policy holds one forward command, per command speed:
 what the reward table pays for pacing versus bounding with a given low level (TRAINING.md cites its output).
 
-usage: python benchmarks/gate_reward_by_speed.py [LOW_CHECKPOINT] (default: the shipped checkpoints/low/policy.pt)
-Gates are drawn over SPEC's ranges; steps 10 .. 40 (1 .. 4 s) of each episode are averaged, while it lasts."""
+usage: python benchmarks/gate_reward_by_speed.py [--low CHECKPOINT] [--energy-weight W]
+(defaults: the shipped checkpoints/low/policy.pt and the configured weight; SPEC's is -3e-5). Gates are drawn over
+SPEC's ranges; steps 10 .. 40 (1 .. 4 s) of each episode are averaged, while it lasts."""
 
 from __future__ import annotations
 
-import sys
+import argparse
 from pathlib import Path
 
 import torch
@@ -18,9 +19,11 @@ SPEEDS = (0.0, 0.5, 1.0, 1.5, 2.0, 2.4)
 TRIALS = 4
 
 
-def main(low_checkpoint: str) -> None:
+def main(low_checkpoint: str, energy_weight: float | None) -> None:
     cfg = GateEnvConfig()
     cfg.low.sim.num_envs = len(SPEEDS) * TRIALS
+    if energy_weight is not None:
+        cfg.rewards.weights["energy"] = energy_weight
     env = GateEnv(cfg, load_low_level_policy(low_checkpoint, device=torch.device("cpu")))
     speeds = torch.tensor(SPEEDS).repeat_interleave(TRIALS)
     offset = torch.tensor(cfg.actions.offset)
@@ -42,4 +45,8 @@ def main(low_checkpoint: str) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else str(Path(__file__).resolve().parents[1] / "checkpoints/low/policy.pt"))
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--low", default=str(Path(__file__).resolve().parents[1] / "checkpoints/low/policy.pt"))
+    parser.add_argument("--energy-weight", type=float, default=None)
+    args = parser.parse_args()
+    main(args.low, args.energy_weight)
