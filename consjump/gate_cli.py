@@ -149,7 +149,8 @@ def _print_perception(p: dict) -> None:
           f"with the gate ahead; fallback gate in {fmt(p['fallback_rate'], 100, '%')} of "
           f"{p['observations_gate_ahead']} observations; centre error {fmt(p['centre_err_mean_m'], 100, ' cm')} "
           f"(p95 {fmt(p['centre_err_p95_m'], 100, ' cm')}), l_in {fmt(p['l_in_err_mean_abs_m'], 100, ' cm')}, "
-          f"l_out {fmt(p['l_out_err_mean_abs_m'], 100, ' cm')}; estimate age {fmt(p['mean_estimate_age_s'], 1e3, ' ms')}"
+          f"l_out {fmt(p['l_out_err_mean_abs_m'], 100, ' cm')}; "
+          f"estimate age {fmt(p['mean_estimate_age_s'], 1e3, ' ms')}"
           f"; per camera update ({p['views_per_update']} views) render {fmt(p['render_ms_per_update'], 1, ' ms')}, "
           f"detect {fmt(p['detect_ms_per_update'], 1, ' ms')}")
 

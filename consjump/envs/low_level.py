@@ -194,7 +194,8 @@ class LowLevelEnv:
 
     def step(self, actions: torch.Tensor):
         if actions.shape != (self.num_envs, self.num_actions):
-            raise ValueError(f"actions must have shape ({self.num_envs}, {self.num_actions}), got {tuple(actions.shape)}")
+            raise ValueError(f"actions must have shape ({self.num_envs}, {self.num_actions}), got "
+                             f"{tuple(actions.shape)}")
         self.actions_t.copy_(actions)
         with self._ordered_after_torch():
             if self._graph is not None:

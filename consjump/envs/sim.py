@@ -1,5 +1,6 @@
 """The batched physics core: one Newton model of N worlds stepped by SolverMuJoCo at 50 Hz with 4 substeps,
-the actuator (analytic PD or an actuator network) applied every substep, and per-world contact bookkeeping. Tasks build on it."""
+the actuator (analytic PD or an actuator network) applied every substep, and per-world contact bookkeeping. Tasks
+build on it."""
 
 from __future__ import annotations
 
@@ -166,8 +167,8 @@ class Simulation:
             self.contact_force_threshold, self.foot_force, self.body_ground_contact, self.fall_contact,
             self.gate_contact_points])
         wp.launch(contacts.foot_contact_state, self.num_envs, [
-            self.foot_force, self.body_ground_contact, contacts.AIR_FORCE_THRESHOLD, self.foot_force_norm, self.foot_contact,
-            self.all_feet_air])
+            self.foot_force, self.body_ground_contact, contacts.AIR_FORCE_THRESHOLD, self.foot_force_norm,
+            self.foot_contact, self.all_feet_air])
 
     def update_feet(self) -> None:
         wp.launch(foot_kinematics, (self.num_envs, 4), [
