@@ -26,12 +26,15 @@ def _used_memory(device) -> int | None:
     return device.total_memory - device.free_memory if device.is_cuda else None
 
 
-def bench_bare_solver(cfg: LowLevelEnvConfig, steps: int) -> float:
-    """Env-steps/s of bare stepping: per env step, `substeps` solver steps, each after the PD kernel that holds
-    the nominal pose (without it the robot collapses into a pile of contacts), in a graph; no observations,
-    rewards, resets or torch."""
+def bench_bare_solver(cfg: LowLevelEnvConfig, steps: int, random_actions: bool = False) -> float:
+    """Env-steps/s of bare stepping: per env step, `substeps` solver steps, each after the PD kernel, in a graph;
+    no observations, rewards, resets or torch. The PD holds the nominal pose (without it the robot collapses into
+    a pile of contacts), or with `random_actions` tracks the same uniform actions as the full-step benchmark, so
+    the solver does the flailing robots' work too (they are never reset: fallen ones lie in their contacts)."""
     sim = Simulation(cfg.sim, cfg.actuator, cfg.randomization, with_gate=cfg.gate.enabled)
     dev = sim.device
+    actions = wp.to_torch(sim.actions)
+    gen = torch.Generator(device=actions.device).manual_seed(cfg.sim.seed)
 
     def substeps():
         for k in range(sim.substeps):
@@ -50,6 +53,13 @@ def bench_bare_solver(cfg: LowLevelEnvConfig, steps: int) -> float:
                 substeps()
             run = lambda: wp.capture_launch(cap.graph)  # noqa: E731
         run()
+        if random_actions:
+            graph_step = run
+
+            def run():
+                actions.uniform_(-1.0, 1.0, generator=gen)
+                sim.latch_actions()
+                graph_step()
         return _rate(run, steps, sim.num_envs, dev)
 
 
@@ -88,6 +98,7 @@ def bench_env(cfg: LowLevelEnvConfig, steps: int) -> dict:
 def run_bench(cfg: LowLevelEnvConfig, steps: int) -> dict:
     env = bench_env(cfg, steps)
     bare = bench_bare_solver(cfg, steps)
+    bare_random = bench_bare_solver(cfg, steps, random_actions=True)
     return {
         "device": str(resolve_device(cfg.sim.device)),
         "device_name": resolve_device(cfg.sim.device).name,
@@ -98,6 +109,8 @@ def run_bench(cfg: LowLevelEnvConfig, steps: int) -> dict:
         "bare_solver_env_steps_per_s": bare,
         "full_env_steps_per_s": env["env_steps_per_s"],
         "full_over_bare": env["env_steps_per_s"] / bare,
+        "bare_random_actions_env_steps_per_s": bare_random,
+        "full_over_bare_random_actions": env["env_steps_per_s"] / bare_random,
         "full_standing_env_steps_per_s": env["standing_env_steps_per_s"],
         "full_standing_over_bare": env["standing_env_steps_per_s"] / bare,
         "gpu_mem_mib_per_1000_worlds": env.get("gpu_mem_mib_per_1000_worlds"),

@@ -53,6 +53,8 @@ def _cmd_bench(args) -> int:
               f"({100 * result['full_over_bare']:.0f}% of bare)")
         print(f"  full env step, zero action: {result['full_standing_env_steps_per_s']:,.0f} env-steps/s "
               f"({100 * result['full_standing_over_bare']:.0f}% of bare; robots stand as in the bare run)")
+        print(f"  bare, random actions      : {result['bare_random_actions_env_steps_per_s']:,.0f} env-steps/s "
+              f"(full step = {100 * result['full_over_bare_random_actions']:.0f}% of it)")
         if result["gpu_mem_mib_per_1000_worlds"] is not None:
             print(f"  GPU memory                : {result['gpu_mem_mib_per_1000_worlds']:.1f} MiB per 1000 worlds")
     return 0
