@@ -99,7 +99,7 @@ def learn(runner, run_dir: str | None, iterations: int, resume_from: str | None)
         # gradients do not need full FP32 mantissas (Isaac Lab's trainers leave this to the user; we choose it).
         torch.backends.cuda.matmul.allow_tf32 = True
     if resume_from is not None:
-        runner.load(resume_from)
+        runner.load(resume_from, map_location=str(runner.device))  # a GPU checkpoint resumes on CPU and back
         runner.current_learning_iteration += 1
     try:
         runner.learn(num_learning_iterations=iterations)

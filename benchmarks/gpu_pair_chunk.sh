@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Two resumable training chunks side by side on one device GPU (a 4096-world chunk of either level leaves the GPU
+# idle between its kernel launches, so two processes share it well): the low level continues while the high level
+# trains over a frozen low-level checkpoint. Each is benchmarks/gpu_train_chunk.sh with its own settings:
+#   LOW_RESUME / HIGH_RESUME  checkpoint to continue from (else the newest one kept under /tmp/keep)
+#   HIGH_LOW                  frozen low level for the high level (else the newest low-level checkpoint kept)
+#   BUDGET_S                  seconds for each chunk (both start together)
+# Results: everything gpu_train_chunk.sh copies to $OUT, packed into $OUT/results.tgz (one file: $OUT takes few).
+# usage: BUDGET_S=420 [LOW_RESUME=...] [HIGH_RESUME=...] [HIGH_LOW=...] bash benchmarks/gpu_pair_chunk.sh
+set -uo pipefail
+OUT=${OUT:?set OUT}
+HERE=$(cd "$(dirname "$0")" && pwd)
+STAGE=$(mktemp -d)
+OUT=$STAGE TASK=low RESUME=${LOW_RESUME:-} bash "$HERE/gpu_train_chunk.sh" > "$STAGE/summary_low.txt" 2>&1 &
+low_pid=$!
+HIGH_ARGS=${HIGH_LOW:+--low $HIGH_LOW}
+OUT=$STAGE TASK=high RESUME=${HIGH_RESUME:-} ARGS="$HIGH_ARGS ${HIGH_EXTRA_ARGS:-}" bash "$HERE/gpu_train_chunk.sh" \
+  > "$STAGE/summary_high.txt" 2>&1
+high_status=$?
+wait "$low_pid"; low_status=$?
+for t in low high; do echo "== $t (exit status recorded in summary)"; tail -12 "$STAGE/summary_$t.txt"; done
+tar czf "$OUT/results.tgz" -C "$STAGE" . && du -h "$OUT/results.tgz"
+echo "low exit $low_status, high exit $high_status"
+[ "$low_status" -eq 0 ] && [ "$high_status" -eq 0 ]
