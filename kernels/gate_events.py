@@ -33,19 +33,20 @@ REWARD_TERMS = (
     # to 15-20% within 36 iterations (TRAINING.md). -3e-5 restores SPEC's figure.
     ("energy", -6.0e-6),
     ("action_limits", -8.0),  # sum over actions of max(0, a - max, min - a)
-    # 1 on the high-level step that ends the post-passage run without a fall (the episode's success), else 0. Our
-    # addition (SPEC's table has no passage term): with SPEC's terms alone a passage loses reward, since the bound
-    # that carries the robot through costs ~22 per step in energy against ~2 of centre tracking
-    # (benchmarks/gate_reward_by_speed.py, shipped low level), so PPO learned to walk at 1 m/s into the frame. The
-    # weight pays for a bound over the longest approach (6 m at 2 m/s, ~30 steps); with 300 the first passes (5% of
-    # episodes) were unlearnt for slower walking. Paid at passage itself, the policy learnt to crash through the frame
-    # and fall behind it (23% success of 1000 gates, 9 of 16 lateral trials passed and fell), so it waits for the
-    # landing. 0.0: SPEC's table.
+    # 1 on the high-level step of passage, else 0. Our addition (SPEC's table has no passage term): with SPEC's
+    # terms alone a passage loses reward, since the bound that carries the robot through costs ~22 per step in
+    # energy against ~2 of centre tracking (benchmarks/gate_reward_by_speed.py, shipped low level), so PPO learned
+    # to walk at 1 m/s into the frame. The weight pays for a bound over the longest approach (6 m at 2 m/s, ~30
+    # steps); with 300 the first passes (5% of episodes) were unlearnt for slower walking. 0.0: SPEC's table.
     ("passage", 1000.0),
+    # 1 on the high-level step that ends the post-passage run without a fall (the episode's success), else 0. Our
+    # addition: paid at passage alone, the policy learnt to crash through the frame and fall behind it (23% success
+    # of 1000 gates; 9 of 16 lateral trials passed and fell); paid only here, success was too rare to keep the
+    # policy attempting (it stood before the gate until the time limit in 60% of episodes, TRAINING.md). 0.0: SPEC.
+    ("landing", 1000.0),
     # onsets of robot-gate contact in this high-level step. Our addition: the frame is hard, and issue 5 asks for <= 0.3
-    # collisions per episode; 25 per onset leaves a clean pass far ahead of a brushed one (7.7 onsets per episode
-    # cost 190). 0.0: SPEC's table.
-    ("gate_collisions", -25.0),
+    # collisions per episode; 10 per onset leaves a clean pass far ahead of a brushed one. 0.0: SPEC's table.
+    ("gate_collisions", -10.0),
 )
 REWARD_NAMES = tuple(name for name, _ in REWARD_TERMS)
 NUM_REWARDS = len(REWARD_TERMS)
@@ -284,13 +285,15 @@ def end_step(
     v = base_lin_vel_world(joint_qd, w)
     heading = base_heading(joint_q, w)
     passage = float(0.0)
-    landed = ep[w, PASSED] != 0.0 and ep[w, ENDED] != 0.0 and ep[w, FELL] == 0.0
-    if landed and ep[w, PASSAGE_PAID] == 0.0:
+    if ep[w, PASSED] != 0.0 and ep[w, PASSAGE_PAID] == 0.0:
         passage = 1.0
         ep[w, PASSAGE_PAID] = 1.0
+    landing = float(0.0)
+    if ep[w, PASSED] != 0.0 and ep[w, ENDED] != 0.0 and ep[w, FELL] == 0.0:
+        landing = 1.0  # the episode ends on this step, so this pays once
     collisions = ep[w, COLLISIONS] - ep[w, COLLISIONS_PAID]
     ep[w, COLLISIONS_PAID] = ep[w, COLLISIONS]
-    raw = wp.vector(wp.dot(v, d), yaw_alignment(d, v, heading), energy[w], limit_excess[w], passage, collisions,
+    raw = wp.vector(wp.dot(v, d), yaw_alignment(d, v, heading), energy[w], limit_excess[w], passage, landing, collisions,
                     length=NUM_REWARDS, dtype=float)
     r = float(0.0)
     for i in range(NUM_REWARDS):

@@ -127,8 +127,8 @@ class Events:
         self.q[:, :3] = start if start is not None else [0.0, 0.0, 0.4]
         done = arr(np.ones(n, np.float32))
         wp.launch(ge.reset_episodes, n, [done, arr(self.q.ravel()), math.nan, self.ep, self.ep_final,
-                                         wp.zeros((n, 4), dtype=float, device=DEV),
-                                         wp.zeros((n, 4), dtype=float, device=DEV),
+                                         wp.zeros((n, ge.NUM_REWARDS), dtype=float, device=DEV),
+                                         wp.zeros((n, ge.NUM_REWARDS), dtype=float, device=DEV),
                                          wp.zeros(n, dtype=int, device=DEV),
                                          wp.zeros((n, 2), dtype=float, device=DEV), self.prev,
                                          wp.zeros(n, dtype=float, device=DEV)], device=DEV)
@@ -264,7 +264,7 @@ def test_rewards_and_episode_ends_match_numpy(rng):
     flags = rng.integers(0, 2, (n, 3))
     ep[:, ge.PASSED], ep[:, ge.FELL], ep[:, ge.MISSED] = flags.T
     ep[:, ge.ENDED] = np.maximum(flags[:, 1], rng.integers(0, 2, n))
-    paid_before = rng.integers(0, 2, n) * flags[:, 0]  # the passage term pays once, when the post-passage run ends
+    paid_before = rng.integers(0, 2, n) * flags[:, 0]  # the passage term pays once, on the first step after passage
     ep[:, ge.PASSAGE_PAID] = paid_before
     ep[:, ge.COLLISIONS] = rng.integers(0, 6, n)
     charged_before = np.minimum(ep[:, ge.COLLISIONS], rng.integers(0, 6, n))  # onsets charged on earlier steps
@@ -283,10 +283,10 @@ def test_rewards_and_episode_ends_match_numpy(rng):
     d = rel / np.linalg.norm(rel, axis=1, keepdims=True)
     d[flags[:, 0] == 1] = [1.0, 0.0, 0.0]
     v = qd[:, :3]
+    passage = (flags[:, 0] == 1) & (paid_before == 0)
     landed = (flags[:, 0] == 1) & (ep[:, ge.ENDED] == 1) & (flags[:, 1] == 0)  # passed, run over, not fallen
-    passage = landed & (paid_before == 0)
     new_collisions = ep[:, ge.COLLISIONS] - charged_before
-    raw = np.stack([(v * d).sum(1), yaw_angle(d, v), energy, excess, passage, new_collisions], 1)
+    raw = np.stack([(v * d).sum(1), yaw_angle(d, v), energy, excess, passage, landed, new_collisions], 1)
     np.testing.assert_allclose(terms.numpy(), raw * weights, rtol=1e-4, atol=1e-4)
     np.testing.assert_allclose(out["reward"].numpy(), (raw * weights).sum(1), rtol=1e-4, atol=1e-3)
     np.testing.assert_allclose(sums.numpy(), 1 + raw * weights, rtol=1e-4, atol=1e-3)
@@ -299,7 +299,7 @@ def test_rewards_and_episode_ends_match_numpy(rng):
     np.testing.assert_array_equal(out["done"].numpy(), term | trunc)
     timeout = ep_wp.numpy()[:, ge.TIMEOUT]
     np.testing.assert_array_equal(timeout, trunc & (ep[:, ge.ENDED] == 0))
-    np.testing.assert_array_equal(ep_wp.numpy()[:, ge.PASSAGE_PAID], np.maximum(paid_before, landed))
+    np.testing.assert_array_equal(ep_wp.numpy()[:, ge.PASSAGE_PAID], flags[:, 0])
     np.testing.assert_array_equal(ep_wp.numpy()[:, ge.COLLISIONS_PAID], ep[:, ge.COLLISIONS])
 
 
@@ -318,7 +318,7 @@ def test_centre_tracking_on_a_staged_approach():
                                wp.zeros(1, dtype=int, device=DEV), wp.zeros((1, ge.NUM_EP), dtype=float, device=DEV),
                                wp.zeros((1, 2), dtype=float, device=DEV), terms, scratch[0],
                                wp.zeros((1, ge.NUM_REWARDS), dtype=float, device=DEV), *scratch[1:]], device=DEV)
-    np.testing.assert_allclose(terms.numpy()[0], [2.2, 0.0, 0.0, 0.0, 0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(terms.numpy()[0], [2.2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], atol=1e-6)
 
 
 def test_gate_sampling_stays_in_the_spec_ranges():
