@@ -41,8 +41,8 @@ REWARD_TERMS = (
     ("passage", 1000.0),
     # 1 on the high-level step that ends the post-passage run without a fall (the episode's success), else 0. Our
     # addition: paid at passage alone, the policy learnt to crash through the frame and fall behind it (23% success
-    # of 1000 gates; 9 of 16 lateral trials passed and fell); paid only here, success was too rare to keep the
-    # policy attempting (it stood before the gate until the time limit in 60% of episodes, TRAINING.md). 0.0: SPEC.
+    # of 1000 gates; 8 of 16 lateral trials passed and fell); paid only here, success was too rare to keep the
+    # policy attempting (it stalled at the frame until the time limit in 62% of episodes, TRAINING.md). 0.0: SPEC.
     ("landing", 1000.0),
     # onsets of robot-gate contact in this high-level step. Our addition: the frame is hard, and issue 5 asks for <= 0.3
     # collisions per episode; 10 per onset leaves a clean pass far ahead of a brushed one. 0.0: SPEC's table.
