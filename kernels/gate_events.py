@@ -293,8 +293,8 @@ def end_step(
         landing = 1.0  # the episode ends on this step, so this pays once
     collisions = ep[w, COLLISIONS] - ep[w, COLLISIONS_PAID]
     ep[w, COLLISIONS_PAID] = ep[w, COLLISIONS]
-    raw = wp.vector(wp.dot(v, d), yaw_alignment(d, v, heading), energy[w], limit_excess[w], passage, landing, collisions,
-                    length=NUM_REWARDS, dtype=float)
+    raw = wp.vector(wp.dot(v, d), yaw_alignment(d, v, heading), energy[w], limit_excess[w], passage, landing,
+                    collisions, length=NUM_REWARDS, dtype=float)
     r = float(0.0)
     for i in range(NUM_REWARDS):
         t = weights[i] * raw[i]
