@@ -14,11 +14,11 @@ STAGE=$(mktemp -d)
 OUT=$STAGE TASK=low RESUME=${LOW_RESUME:-} bash "$HERE/gpu_train_chunk.sh" > "$STAGE/summary_low.txt" 2>&1 &
 low_pid=$!
 HIGH_ARGS=${HIGH_LOW:+--low $HIGH_LOW}
-OUT=$STAGE TASK=high RESUME=${HIGH_RESUME:-} ARGS="$HIGH_ARGS ${HIGH_EXTRA_ARGS:-}" bash "$HERE/gpu_train_chunk.sh" \
+OUT=$STAGE TASK=high RESUME=${HIGH_RESUME:-} ARGS="$HIGH_ARGS" bash "$HERE/gpu_train_chunk.sh" \
   > "$STAGE/summary_high.txt" 2>&1
 high_status=$?
 wait "$low_pid"; low_status=$?
-for t in low high; do echo "== $t (exit status recorded in summary)"; tail -12 "$STAGE/summary_$t.txt"; done
+for t in low high; do echo "== $t"; tail -12 "$STAGE/summary_$t.txt"; done
 tar czf "$OUT/results.tgz" -C "$STAGE" . && du -h "$OUT/results.tgz"
 echo "low exit $low_status, high exit $high_status"
 [ "$low_status" -eq 0 ] && [ "$high_status" -eq 0 ]

@@ -26,15 +26,14 @@ def _used_memory(device) -> int | None:
     return device.total_memory - device.free_memory if device.is_cuda else None
 
 
-def bench_bare_solver(cfg: LowLevelEnvConfig, steps: int, random_actions: bool = False) -> float:
+def bench_bare_solver(cfg: LowLevelEnvConfig, steps: int) -> tuple[float, float]:
     """Env-steps/s of bare stepping: per env step, `substeps` solver steps, each after the PD kernel, in a graph;
-    no observations, rewards, resets or torch. The PD holds the nominal pose (without it the robot collapses into
-    a pile of contacts), or with `random_actions` tracks the same uniform actions as the full-step benchmark, so
-    the solver does the flailing robots' work too (they are never reset: fallen ones lie in their contacts)."""
+    no observations, rewards, resets or torch. Two rates from one model and graph: first with the PD holding the
+    nominal pose (without it the robot collapses into a pile of contacts), then tracking the same uniform actions
+    as the full-step benchmark, so the solver does the flailing robots' work too (they are never reset: fallen ones
+    lie in their contacts)."""
     sim = Simulation(cfg.sim, cfg.actuator, cfg.randomization, with_gate=cfg.gate.enabled)
     dev = sim.device
-    actions = wp.to_torch(sim.actions)
-    gen = torch.Generator(device=actions.device).manual_seed(cfg.sim.seed)
 
     def substeps():
         for k in range(sim.substeps):
@@ -45,6 +44,8 @@ def bench_bare_solver(cfg: LowLevelEnvConfig, steps: int, random_actions: bool =
             sim.solver.step(sim.state_0, sim.state_1, sim.control, sim.contacts, sim.physics_dt)
             sim.state_0, sim.state_1 = sim.state_1, sim.state_0
 
+    actions = wp.to_torch(sim.actions)
+    gen = torch.Generator(device=actions.device).manual_seed(cfg.sim.seed)
     with wp.ScopedDevice(dev):
         substeps()
         run = substeps
@@ -53,14 +54,14 @@ def bench_bare_solver(cfg: LowLevelEnvConfig, steps: int, random_actions: bool =
                 substeps()
             run = lambda: wp.capture_launch(cap.graph)  # noqa: E731
         run()
-        if random_actions:
-            graph_step = run
+        nominal = _rate(run, steps, sim.num_envs, dev)
 
-            def run():
-                actions.uniform_(-1.0, 1.0, generator=gen)
-                sim.latch_actions()
-                graph_step()
-        return _rate(run, steps, sim.num_envs, dev)
+        def random_step():
+            actions.uniform_(-1.0, 1.0, generator=gen)
+            sim.latch_actions()
+            run()
+
+        return nominal, _rate(random_step, steps, sim.num_envs, dev)
 
 
 def bench_env(cfg: LowLevelEnvConfig, steps: int) -> dict:
@@ -97,8 +98,7 @@ def bench_env(cfg: LowLevelEnvConfig, steps: int) -> dict:
 
 def run_bench(cfg: LowLevelEnvConfig, steps: int) -> dict:
     env = bench_env(cfg, steps)
-    bare = bench_bare_solver(cfg, steps)
-    bare_random = bench_bare_solver(cfg, steps, random_actions=True)
+    bare, bare_random = bench_bare_solver(cfg, steps)
     return {
         "device": str(resolve_device(cfg.sim.device)),
         "device_name": resolve_device(cfg.sim.device).name,
