@@ -47,7 +47,8 @@ def run_train_high(args) -> int:
     resume_from = resume_checkpoint(args)
     runner_cfg = apply_runner_overrides(high_runner_cfg(), args.runner_set)
     run_dir = train_high(args.low, cfg, runner_cfg, args.max_iterations, log_root=args.log_root,
-                         run_name=args.run_name, resume_from=resume_from)
+                         run_name=args.run_name, resume_from=resume_from,
+                         action_std=args.reset_action_std)
     if run_dir is not None:
         print(f"run folder: {run_dir}")
     return 0

@@ -56,3 +56,24 @@ def test_resume_restores_state_and_continues(first_run):
 def test_resume_without_runs_fails_clearly(tmp_path, capsys):
     assert main(["train", "low", "--resume", "--log-root", str(tmp_path)]) == 2
     assert "no run with a model_<it>.pt" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("std_type", ["scalar", "log"])
+def test_reset_action_std_sets_the_sampling_noise(std_type):
+    from types import SimpleNamespace
+
+    from rsl_rl.modules.distribution import GaussianDistribution
+
+    from consjump.training.runs import set_action_std
+
+    dist = GaussianDistribution(2, init_std=0.01, std_type=std_type)
+    runner = SimpleNamespace(alg=SimpleNamespace(actor=SimpleNamespace(distribution=dist)))
+    set_action_std(runner, [0.25, 0.4])
+    dist.update(torch.zeros(3, 2))
+    assert torch.allclose(dist.std, torch.tensor([[0.25, 0.4]] * 3))
+    set_action_std(runner, [0.3])  # one value for every action
+    dist.update(torch.zeros(1, 2))
+    assert torch.allclose(dist.std, torch.tensor([[0.3, 0.3]]))
+    for bad in ([0.1, 0.2, 0.3], [0.0]):
+        with pytest.raises(ValueError, match="--reset-action-std: give 1 or 2 positive values"):
+            set_action_std(runner, bad)

@@ -33,6 +33,7 @@ def train_high(
     log_root: str = LOG_ROOT,
     run_name: str = "",
     resume_from: str | None = None,
+    action_std: list[float] | None = None,
 ) -> str | None:
     """Train (or resume from a checkpoint into a new run folder); returns the run folder (None on ranks > 0 of a
     multi-GPU run, which write nothing). Ctrl-C saves model_<it>.pt of the iteration reached before it stops."""
@@ -50,5 +51,5 @@ def train_high(
                              "low_checkpoint": os.path.abspath(low_checkpoint), "resumed_from": resume_from,
                              "max_iterations": max_iterations})
     runner = AtomicOnPolicyRunner(env, runner_cfg, log_dir=run_dir, device=str(env.device))
-    learn(runner, run_dir, max_iterations, resume_from)
+    learn(runner, run_dir, max_iterations, resume_from, action_std)
     return run_dir

@@ -35,7 +35,7 @@ def low_runner_cfg(num_envs: int) -> dict:
 
 def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, motions: str | None = None,
               reference_init: float = 0.5, log_root: str = LOG_ROOT, run_name: str = "",
-              resume_from: str | None = None) -> str | None:
+              resume_from: str | None = None, action_std: list[float] | None = None) -> str | None:
     """Train (or resume from a checkpoint into a new run folder); returns the run folder (None on ranks > 0 of a
     multi-GPU run, which write nothing). env_cfg.sim holds this process's device and seed."""
     if iterations <= 0:
@@ -53,11 +53,12 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
     run_dir = start_run_dir(log_root, run_name,
                             {"env": dataclasses.asdict(env_cfg), "runner": runner_cfg, "motions": motions or "built-in",
                              "motion_clips": library.names, "reference_init": reference_init,
-                             "resumed_from": resume_from, "max_iterations": iterations})
+                             "resumed_from": resume_from, "reset_action_std": action_std,
+                             "max_iterations": iterations})
     runner = AtomicOnPolicyRunner(env, runner_cfg, log_dir=run_dir, device=str(env.device))
     gen = torch.Generator(device=env.device).manual_seed(env_cfg.sim.seed + 1)
     runner.alg.set_reference_sampler(functools.partial(library.sample_amp_pairs, dt=env.control_dt, generator=gen))
-    learn(runner, run_dir, iterations, resume_from)
+    learn(runner, run_dir, iterations, resume_from, action_std)
     return run_dir
 
 
@@ -77,7 +78,7 @@ def run_train_low(args) -> int:
     runner_cfg = apply_runner_overrides(low_runner_cfg(cfg.sim.num_envs), args.runner_set)
     run_dir = train_low(cfg, runner_cfg, args.max_iterations, motions=args.motions,
                         reference_init=args.reference_init, log_root=args.log_root, run_name=args.run_name,
-                        resume_from=resume_from)
+                        resume_from=resume_from, action_std=args.reset_action_std)
     if run_dir is not None:
         print(f"run folder: {run_dir}")
     return 0

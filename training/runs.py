@@ -91,9 +91,26 @@ def latest_checkpoint(root: str, load_run: str | None = None) -> str:
     raise FileNotFoundError(f"--resume: no run with a model_<it>.pt under {root}")
 
 
-def learn(runner, run_dir: str | None, iterations: int, resume_from: str | None) -> None:
+def set_action_std(runner, std: list[float]) -> None:
+    """Set the policy's action noise to `std` (one value for every action, or one per action). After a resume it
+    reopens exploration that PPO has collapsed: the shipped gate policy's v_x noise had shrunk to 0.0015 m/s."""
+    dist = runner.alg.actor.distribution
+    n = dist.output_dim
+    if len(std) not in (1, n) or min(std) <= 0.0:
+        raise ValueError(f"--reset-action-std: give 1 or {n} positive values (the policy has {n} actions), got {std}")
+    value = torch.tensor(std * n if len(std) == 1 else std, dtype=torch.float32)
+    with torch.no_grad():
+        if dist.std_type == "scalar":
+            dist.std_param.copy_(value)
+        else:
+            dist.log_std_param.copy_(value.log())
+
+
+def learn(runner, run_dir: str | None, iterations: int, resume_from: str | None,
+          action_std: list[float] | None = None) -> None:
     """runner.learn with resume (the loaded iteration is not repeated) and a checkpoint on Ctrl-C into run_dir (rank
-    0's; None on the other ranks, which stop without saving). Every rank loads resume_from, so all start alike."""
+    0's; None on the other ranks, which stop without saving). Every rank loads resume_from, so all start alike;
+    action_std, if given, then replaces the policy's action noise (set_action_std)."""
     if str(runner.device).startswith("cuda"):
         # TF32 matmuls: the PPO and discriminator updates are most of an iteration's time on the GPU, and RL
         # gradients do not need full FP32 mantissas (Isaac Lab's trainers leave this to the user; we choose it).
@@ -101,6 +118,8 @@ def learn(runner, run_dir: str | None, iterations: int, resume_from: str | None)
     if resume_from is not None:
         runner.load(resume_from, map_location=str(runner.device))  # a GPU checkpoint resumes on CPU and back
         runner.current_learning_iteration += 1
+    if action_std is not None:
+        set_action_std(runner, action_std)
     try:
         runner.learn(num_learning_iterations=iterations)
     except KeyboardInterrupt:
@@ -127,6 +146,9 @@ def add_common_train_args(p, log_root: str, set_help: str) -> None:
     p.add_argument("--log-root", default=log_root)
     p.add_argument("--headless", action="store_true", help="accepted for legged_gym habits; training never renders")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE", help=set_help)
+    p.add_argument("--reset-action-std", type=float, nargs="+", default=None, metavar="STD",
+                   help="set the policy's action noise std before training (one value, or one per action); with "
+                        "--checkpoint it reopens exploration that PPO has collapsed")
     p.add_argument("--runner-set", action="append", default=[], metavar="KEY.SUB=VALUE",
                    help="rsl_rl runner config override, e.g. algorithm.learning_rate=5e-4")
 
