@@ -243,13 +243,18 @@ def test_two_iteration_training_writes_and_resumes(low_ckpt, tmp_path):
     # resume through the CLI: the newest run under the log root, one more iteration
     args = _parser().parse_args(["train-high", "--low", str(low_ckpt), "--num-envs", "2", "--max-iterations", "1",
                                  "--resume", "--log-root", str(tmp_path), "--run-name", "r",
-                                 "--runner-set", "num_steps_per_env=4", "--runner-set", "algorithm.num_mini_batches=1"])
+                                 "--runner-set", "num_steps_per_env=4", "--runner-set", "algorithm.num_mini_batches=1",
+                                 "--reset-action-std", "0.3", "0.2"])
     assert args.func(args) == 0
     resumed = [d for d in os.listdir(tmp_path) if d.endswith("_r")]
     assert len(resumed) == 1
     ckpt2 = torch.load(tmp_path / resumed[0] / "model_2.pt", weights_only=True)
     assert ckpt2["iter"] == 2
-    assert json.load(open(tmp_path / resumed[0] / "config.json"))["resumed_from"].endswith("model_1.pt")
+    resumed_cfg = json.load(open(tmp_path / resumed[0] / "config.json"))
+    assert resumed_cfg["resumed_from"].endswith("model_1.pt") and resumed_cfg["reset_action_std"] == [0.3, 0.2]
+    # the noise was reset before the one PPO iteration, which moves it by at most a few learning-rate steps
+    std = ckpt2["actor_state_dict"]["distribution.std_param"]
+    assert torch.allclose(std, torch.tensor([0.3, 0.2]), atol=0.03), std
 
 
 def test_cli_train_high_with_missing_low_checkpoint(tmp_path):

@@ -49,7 +49,7 @@ def train_high(
     run_dir = start_run_dir(log_root, run_name,
                             {"env": dataclasses.asdict(env.cfg), "runner": runner_cfg,
                              "low_checkpoint": os.path.abspath(low_checkpoint), "resumed_from": resume_from,
-                             "max_iterations": max_iterations})
+                             "reset_action_std": action_std, "max_iterations": max_iterations})
     runner = AtomicOnPolicyRunner(env, runner_cfg, log_dir=run_dir, device=str(env.device))
     learn(runner, run_dir, max_iterations, resume_from, action_std)
     return run_dir
