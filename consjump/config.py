@@ -151,15 +151,24 @@ def parse_override(item: str) -> tuple[list[str], object]:
 
 
 def apply_overrides(cfg, overrides: list[str]):
-    """Apply `section.field=value` strings to a nested dataclass config."""
+    """Apply `section.field=value` strings to a nested dataclass config.
+
+    A dict-valued field (the reward weights) takes `section.dict.key=value` for a key it already has, so one term's
+    weight can change without restating the others; an unknown key is refused with the known ones listed.
+    """
     for item in overrides:
         (*parents, leaf), value = parse_override(item)
         target = cfg
         for p in parents:
-            if not hasattr(target, p):
+            if isinstance(target, dict) or not hasattr(target, p):
                 raise ValueError(f"override {item!r}: no config section {p!r}")
             target = getattr(target, p)
-        if not hasattr(target, leaf):
+        if isinstance(target, dict):
+            if leaf not in target:
+                raise ValueError(f"override {item!r}: no key {leaf!r} in {parents[-1]}; known: {sorted(target)}")
+            target[leaf] = value
+        elif not hasattr(target, leaf):
             raise ValueError(f"override {item!r}: no field {leaf!r} in {type(target).__name__}")
-        setattr(target, leaf, value)
+        else:
+            setattr(target, leaf, value)
     return cfg

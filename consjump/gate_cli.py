@@ -20,7 +20,10 @@ def _env_cfg(args, num_envs: int):
     return cfg
 
 
-_SET_HELP = "gate env config override, e.g. episode.post_passage_s=0.5 or low.randomization.latency=(0,0)"
+_SET_HELP = (
+    "gate env config override, e.g. episode.post_passage_s=0.5, low.randomization.latency=(0,0) or "
+    "rewards.weights.gate_collisions=-50"
+)
 
 
 def _add_set(p: argparse.ArgumentParser) -> None:

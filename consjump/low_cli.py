@@ -22,7 +22,7 @@ def add_eval_low_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--episode-s", type=float, default=d.episode_s)
     p.add_argument("--skip-s", type=float, default=d.skip_s, help="start transient left out of every metric")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
-                   help="env config override, e.g. randomization.latency=(0,0)")
+                   help="env config override, e.g. randomization.latency=(0,0) or rewards.weights.torques=-2e-5")
 
 
 def run_eval_low(args) -> int:

@@ -61,6 +61,17 @@ def test_unknown_reward_term_and_bad_override():
         apply_overrides(LowLevelEnvConfig(), ["sim.num_envs"])
 
 
+def test_override_sets_one_reward_weight_and_refuses_unknown_keys():
+    default = LowLevelEnvConfig().rewards.weights
+    cfg = apply_overrides(LowLevelEnvConfig(), ["rewards.weights.torques=-2e-5"])
+    assert cfg.rewards.weights == {**default, "torques": -2e-5}
+    assert LowLevelEnvConfig().rewards.weights == default  # the default factory is not mutated
+    with pytest.raises(ValueError, match="no key 'flying' in weights; known: \\['action_rate'"):
+        apply_overrides(LowLevelEnvConfig(), ["rewards.weights.flying=1.0"])
+    with pytest.raises(ValueError, match="no config section 'torques'"):
+        apply_overrides(LowLevelEnvConfig(), ["rewards.weights.torques.x=1.0"])
+
+
 def test_cli_reports_bad_input_with_exit_code_2(capsys):
     assert main(["bench", "--num-envs", "0"]) == 2
     assert "num_envs must be positive" in capsys.readouterr().err
