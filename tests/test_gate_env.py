@@ -290,6 +290,23 @@ def test_suites_are_seeded_and_shaped_as_specified():
         build_suite("stairs", g, 5, 0)
 
 
+def test_outcomes_binned_by_lower_bar_height():
+    from consjump.evaluation.gate_suites import by_lower_bar
+
+    def row(cz, l_in, success=False, fell=0.0, missed=0.0, timeout=0.0):
+        return {"gate": [3.0, 0.0, cz, l_in + 0.2, l_in, 0.05], "success": success, "fell": fell, "missed": missed,
+                "timeout": timeout}
+
+    # lower edges 0.27, 0.28 -> bin [0.25, 0.3); 0.12 -> [0.1, 0.15); 0.30 exactly -> [0.3, 0.35)
+    rows = [row(0.55, 0.56, success=True), row(0.58, 0.60, fell=1.0), row(0.50, 0.76, missed=1.0),
+            row(0.60, 0.60, timeout=1.0)]
+    bins = by_lower_bar(rows)
+    assert [b["lower_bar_m"] for b in bins] == [[0.1, 0.15], [0.25, 0.3], [0.3, 0.35]]
+    assert [b["episodes"] for b in bins] == [1, 2, 1]
+    assert [b["success_rate"] for b in bins] == [0.0, 0.5, 0.0]
+    assert [(b["falls"], b["misses"], b["timeouts"]) for b in bins] == [(0, 1, 0), (1, 0, 0), (0, 0, 1)]
+
+
 def test_evaluate_writes_report_and_plots(spy_env, tmp_path):
     from consjump.evaluation.gate_suites import evaluate
 
@@ -299,6 +316,7 @@ def test_evaluate_writes_report_and_plots(spy_env, tmp_path):
     assert set(report["suites"]) == {"random", "height"} and len(report["episodes"]) == 4
     saved = json.load(open(tmp_path / "report.json"))
     assert saved["suites"]["random"]["episodes"] == 2
+    assert sum(b["episodes"] for b in saved["suites"]["random"]["by_lower_bar"]) == 2
     for row in saved["episodes"]:
         assert set(row) >= {"success", "collisions", "contact_time", "take_off_distance", "airborne_time",
                             "peak_speed", "min_clearance"}
