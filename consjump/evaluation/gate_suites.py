@@ -164,19 +164,22 @@ def _split_traces(samples: list[dict], count: int, dt: float, start: int, spec: 
 LOWER_BAR_BIN_M = 0.05  # width of the lower-bar height bins in the report's by_lower_bar breakdown
 
 
+def outcome_counts(rows: list[dict]) -> dict:
+    """Episodes, successes and how the others ended; shared by the suite summary and its by_lower_bar bins."""
+    return {"episodes": len(rows), "successes": int(sum(r["success"] for r in rows)),
+            "success_rate": float(np.mean([r["success"] for r in rows])),
+            "falls": int(sum(r["fell"] for r in rows)), "misses": int(sum(r["missed"] for r in rows)),
+            "timeouts": int(sum(r["timeout"] for r in rows))}
+
+
 def by_lower_bar(rows: list[dict], width: float = LOWER_BAR_BIN_M) -> list[dict]:
     """Outcomes binned by the height of the opening's lower edge (gate centre z minus half the inner side): the
     frame part a bounding robot's legs clip, so it shows what the low level's jump clears. Empty bins left out."""
-    lower = np.array([r["gate"][2] - 0.5 * r["gate"][4] for r in rows], np.float64)
-    index = np.floor(lower / width + 1e-9).astype(int)
-    out = []
-    for b in np.unique(index):
-        sel = [r for r, i in zip(rows, index) if i == b]
-        out.append({"lower_bar_m": [round(float(b) * width, 6), round(float(b + 1) * width, 6)], "episodes": len(sel),
-                    "success_rate": float(np.mean([r["success"] for r in sel])),
-                    **{k: int(sum(r[f] for r in sel)) for k, f in
-                       (("falls", "fell"), ("misses", "missed"), ("timeouts", "timeout"))}})
-    return out
+    bins: dict[int, list[dict]] = {}
+    for r in rows:
+        bins.setdefault(int(np.floor((r["gate"][2] - 0.5 * r["gate"][4]) / width + 1e-9)), []).append(r)
+    return [{"lower_bar_m": [round(b * width, 6), round((b + 1) * width, 6)], **outcome_counts(bins[b])}
+            for b in sorted(bins)]
 
 
 def summarise(rows: list[dict]) -> dict:
@@ -185,10 +188,7 @@ def summarise(rows: list[dict]) -> dict:
         vals = vals[np.isfinite(vals)]
         return float(vals.mean()) if len(vals) else None
 
-    return {"episodes": len(rows), "successes": int(sum(r["success"] for r in rows)),
-            "success_rate": float(np.mean([r["success"] for r in rows])),
-            "falls": int(sum(r["fell"] for r in rows)), "misses": int(sum(r["missed"] for r in rows)),
-            "timeouts": int(sum(r["timeout"] for r in rows)), "mean_collisions": mean("collisions"),
+    return {**outcome_counts(rows), "mean_collisions": mean("collisions"),
             "mean_contact_time": mean("contact_time"), "mean_airborne_time": mean("airborne_time"),
             "mean_take_off_distance": mean("take_off_distance"), "mean_peak_speed": mean("peak_speed"),
             "mean_min_clearance": mean("min_clearance"), "by_lower_bar": by_lower_bar(rows)}
