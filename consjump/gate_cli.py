@@ -142,7 +142,7 @@ def _print_suites(suites: dict) -> None:
         air = s["mean_airborne_time"] or 0.0
         print(f"{name:8s} success {s['successes']}/{s['episodes']} ({100 * s['success_rate']:.1f}%), "
               f"collisions/episode {mean_col:.2f}, airborne {air:.2f} s, falls {s['falls']}, misses {s['misses']}, "
-              f"timeouts {s['timeouts']}")
+              f"timeouts {s['timeouts']}; passes {s['passes']}, {s['passes_in_flight']} of them in flight")
 
 
 def _print_perception(p: dict) -> None:

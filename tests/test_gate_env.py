@@ -307,6 +307,23 @@ def test_outcomes_binned_by_lower_bar_height():
     assert [(b["falls"], b["misses"], b["timeouts"]) for b in bins] == [(0, 1, 0), (1, 0, 0), (0, 0, 1)]
 
 
+def test_passes_in_flight_count_only_crossings_with_a_take_off():
+    from consjump.evaluation.gate_suites import summarise
+
+    def row(passed, take_off, success):
+        return {"gate": [3.0, 0.0, 0.55, 0.8, 0.6, 0.05], "passed": passed, "take_off_distance": take_off,
+                "success": success, "fell": float(passed and not success), "missed": float(not passed),
+                "timeout": 0.0, "collisions": 0.0, "contact_time": 0.0, "airborne_time": 0.3, "peak_speed": 2.0,
+                "min_clearance": 0.01}
+
+    # in flight and landed; in flight and fell; passed with a foot down (NaN in memory, null from JSON); missed
+    rows = [row(1.0, 0.4, True), row(1.0, 0.2, False), row(1.0, float("nan"), True), row(1.0, None, True),
+            row(0.0, float("nan"), False)]
+    s = summarise(rows)
+    assert (s["passes"], s["passes_in_flight"], s["successes_in_flight"]) == (4, 2, 1)
+    assert s["mean_take_off_distance"] == pytest.approx(0.3)
+
+
 def test_evaluate_writes_report_and_plots(spy_env, tmp_path):
     from consjump.evaluation.gate_suites import evaluate
 

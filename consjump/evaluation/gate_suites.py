@@ -182,13 +182,23 @@ def by_lower_bar(rows: list[dict], width: float = LOWER_BAR_BIN_M) -> list[dict]
             for b in sorted(bins)]
 
 
+def crossed_in_flight(row: dict) -> bool:
+    """The base passed through the opening during an all-feet-airborne stretch (a jump), not with a foot down."""
+    take_off = row["take_off_distance"]
+    return bool(row["passed"]) and take_off is not None and bool(np.isfinite(take_off))
+
+
 def summarise(rows: list[dict]) -> dict:
     def mean(key):
         vals = np.array([r[key] for r in rows], np.float64)
         vals = vals[np.isfinite(vals)]
         return float(vals.mean()) if len(vals) else None
 
-    return {**outcome_counts(rows), "mean_collisions": mean("collisions"),
+    in_flight = [crossed_in_flight(r) for r in rows]
+    return {**outcome_counts(rows), "passes": int(sum(bool(r["passed"]) for r in rows)),
+            "passes_in_flight": int(sum(in_flight)),
+            "successes_in_flight": int(sum(f and r["success"] for f, r in zip(in_flight, rows))),
+            "mean_collisions": mean("collisions"),
             "mean_contact_time": mean("contact_time"), "mean_airborne_time": mean("airborne_time"),
             "mean_take_off_distance": mean("take_off_distance"), "mean_peak_speed": mean("peak_speed"),
             "mean_min_clearance": mean("min_clearance"), "by_lower_bar": by_lower_bar(rows)}
