@@ -65,6 +65,8 @@ class CommandConfig:
     v_y: tuple[float, float] = (-0.3, 0.3)
     w_z: tuple[float, float] = (-1.57, 1.57)
     resample_time: float = 10.0  # s; <= 0 samples only at reset
+    # share of draws that turn in place (v_x = v_y = 0, w_z from its range); 0 is SPEC's uniform sampling
+    in_place_share: float = 0.0
 
 
 @dataclass
@@ -126,6 +128,8 @@ class LowLevelEnvConfig:
                              f"thickness {g.thickness}")
         if 2 * g.bar_width[1] >= g.l_out[0]:
             raise ValueError(f"gate.bar_width {g.bar_width} leaves no opening inside l_out {g.l_out}")
+        if not 0.0 <= self.commands.in_place_share <= 1.0:
+            raise ValueError(f"commands.in_place_share must lie in [0, 1], got {self.commands.in_place_share}")
         a = self.actuator
         if a.model not in ("pd", "net"):
             raise ValueError(f"actuator.model must be 'pd' or 'net', got {a.model!r}")

@@ -102,9 +102,13 @@ def resample_commands(
     rng: wp.array(dtype=wp.uint32),
     lo: wp.vec3,
     hi: wp.vec3,
+    in_place_share: float,
     commands: wp.array2d(dtype=float),
 ):
-    """New (v_x, v_y, w_z) at reset and every resample_steps control steps (resample_steps <= 0: only at reset)."""
+    """New (v_x, v_y, w_z) at reset and every resample_steps control steps (resample_steps <= 0: only at reset).
+
+    A share `in_place_share` of the draws keeps its w_z but zeroes v_x and v_y (turning in place), which a uniform
+    v_x range otherwise makes rare (v_x < 0.1 m/s in 4% of draws over [0, 2.4])."""
     w = wp.tid()
     periodic = resample_steps > 0 and episode_length[w] > 0 and episode_length[w] % resample_steps == 0
     if done[w] == 0.0 and not periodic:
@@ -112,6 +116,9 @@ def resample_commands(
     s = rng[w]
     for i in range(3):
         commands[w, i] = lo[i] + (hi[i] - lo[i]) * wp.randf(s)
+    if in_place_share > 0.0 and wp.randf(s) < in_place_share:
+        commands[w, 0] = 0.0
+        commands[w, 1] = 0.0
     rng[w] = s
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import warp as wp
 
-from consjump.kernels import actuator, contacts as ck, gate, observations, rewards, terminations
+from consjump.kernels import actuator, contacts as ck, gate, observations, resets, rewards, terminations
 from consjump.scenes import aliengo
 from tests.reference import motor_bounds, motor_clip, quat_to_matrix, random_states, roll_pitch, rotate_inv
 
@@ -294,3 +294,28 @@ def test_gate_bars_tile_the_square_frame(rng):
         np.testing.assert_allclose(lo[0, 2] - hi[1, 2], g[w, 4], atol=1e-6)
         np.testing.assert_allclose(lo[2, 1] - hi[3, 1], g[w, 4], atol=1e-6)
         np.testing.assert_allclose((lo[0, 2] + hi[1, 2]) / 2, g[w, 2], atol=1e-6)
+
+
+@pytest.mark.parametrize("share", [0.0, 0.3])
+def test_resample_commands_turns_in_place_on_its_share_of_draws(share):
+    n, lo, hi = 20000, (0.0, -0.3, -1.57), (2.4, 0.3, 1.57)
+    done = np.zeros(n, np.float32)
+    done[: n // 2] = 1.0  # half reset now; of the others, those at a multiple of the resample period draw too
+    length = np.where(np.arange(n) % 4 == 0, 50, 7).astype(np.int32)
+    before = np.full((n, 3), 9.0, np.float32)
+    commands = arr(before)
+    rng_state = arr(np.arange(n, dtype=np.uint32) * 7919 + 1, wp.uint32)
+    wp.launch(resets.resample_commands, n, [arr(done), arr(length, int), 25, rng_state, wp.vec3(*lo), wp.vec3(*hi),
+                                             share, commands], device=DEV)
+    c = commands.numpy()
+    drew = (done == 1.0) | (length % 25 == 0)
+    np.testing.assert_array_equal(c[~drew], before[~drew])
+    c = c[drew]
+    assert np.all((c >= np.array(lo)) & (c <= np.array(hi)))
+    in_place = (c[:, 0] == 0.0) & (c[:, 1] == 0.0)
+    m = len(c)
+    assert abs(in_place.mean() - share) < 5 * np.sqrt(share * (1 - share) / m) + 1e-9
+    # w_z keeps its uniform draw on both kinds of draw; v_x of the others stays uniform over its range
+    for w_z in (c[in_place, 2], c[~in_place, 2]) if share else (c[:, 2],):
+        assert abs(w_z.mean()) < 0.05 and abs(w_z.std() - 3.14 / np.sqrt(12)) < 0.03
+    assert abs(c[~in_place, 0].mean() - 1.2) < 0.03 and abs(c[~in_place, 0].std() - 2.4 / np.sqrt(12)) < 0.03

@@ -111,7 +111,7 @@ class LowLevelEnv:
         resample = int(round(c.resample_time / self.control_dt)) if c.resample_time > 0 else 0
         wp.launch(resets.resample_commands, self.num_envs, [
             self.done, self.episode_length, resample, self.rng, wp.vec3(c.v_x[0], c.v_y[0], c.w_z[0]),
-            wp.vec3(c.v_x[1], c.v_y[1], c.w_z[1]), self.commands])
+            wp.vec3(c.v_x[1], c.v_y[1], c.w_z[1]), c.in_place_share, self.commands])
         s.refresh_reset_worlds()
 
     def _observe(self) -> None:
