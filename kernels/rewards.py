@@ -14,7 +14,7 @@ REGULARISATION = 1
 TERMS = (
     ("track_lin_vel_xy", TASK, 1.0),  # exp(-4 |v_cmd_xy - v_xy|^2)
     ("track_ang_vel_z", TASK, 0.5),  # exp(-4 (w_cmd_z - w_z)^2)
-    ("feet_air_height", TASK, 2.4),  # m_air * sum_i h_foot_i * ramp(commanded v_x), see air_command_ramp
+    ("feet_air_height", TASK, 2.4),  # m_air * sum_i h_foot_i * ramp(commanded v_x) [* track_lin_vel_xy's kernel]
     ("torques", REGULARISATION, -1.0e-5),  # ||tau||^2
     ("action_rate", REGULARISATION, -0.01),  # ||a_t - a_{t-1}||^2
     ("joint_acc", REGULARISATION, -2.5e-7),  # ||qdd||^2
@@ -49,6 +49,7 @@ def low_level_rewards(
     tracking_sharpness: float,
     air_ramp_lo: float,
     air_ramp_hi: float,
+    air_gated_by_tracking: int,
     weights: wp.array(dtype=float),
     groups: wp.array(dtype=int),
     task_ratio: float,
@@ -76,10 +77,14 @@ def low_level_rewards(
         rate2 += d * d
         acc = (joint_vel(joint_qd, w, j) - joint_qd_prev[w, j]) / control_dt
         acc2 += acc * acc
+    track_lin = wp.exp(-tracking_sharpness * (ex * ex + ey * ey))
+    air = all_feet_air[w] * heights * air_command_ramp(commands[w, 0], air_ramp_lo, air_ramp_hi)
+    if air_gated_by_tracking != 0:
+        air *= track_lin
     raw = wp.vector(
-        wp.exp(-tracking_sharpness * (ex * ex + ey * ey)),
+        track_lin,
         wp.exp(-tracking_sharpness * ez * ez),
-        all_feet_air[w] * heights * air_command_ramp(commands[w, 0], air_ramp_lo, air_ramp_hi),
+        air,
         tau2,
         rate2,
         acc2,

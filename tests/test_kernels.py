@@ -164,7 +164,8 @@ def test_amp_state_matches_numpy(rng):
     np.testing.assert_allclose(o[:, L.BASE_HEIGHT], q[:, 2:3], rtol=1e-6)
 
 
-def test_low_level_rewards_term_by_term(rng):
+@pytest.mark.parametrize("gated", [0, 1])
+def test_low_level_rewards_term_by_term(rng, gated):
     q, qd = random_states(rng, N)
     qd_prev = rng.normal(size=(N, 12)).astype(np.float32)
     cmd = rng.uniform(-1, 2.6, (N, 3)).astype(np.float32)
@@ -180,13 +181,14 @@ def test_low_level_rewards_term_by_term(rng):
     sums = wp.array(np.ones((N, rewards.NUM_TERMS), np.float32), dtype=float, device=DEV)
     wp.launch(rewards.low_level_rewards, N, [
         arr(q.ravel()), arr(qd.ravel()), arr(qd_prev), arr(cmd), arr(h), arr(air), arr(tau), arr(a), arr(a_prev), dt,
-        sharp, ramp_lo, ramp_hi, arr(weights), arr(groups, int), r_task, r_reg, terms, rew, sums], device=DEV)
+        sharp, ramp_lo, ramp_hi, gated, arr(weights), arr(groups, int), r_task, r_reg, terms, rew, sums], device=DEV)
     v = rotate_inv(q[:, 3:7], qd[:, :3])
     om = rotate_inv(q[:, 3:7], qd[:, 3:6])
+    track_lin = np.exp(-4 * ((cmd[:, 0] - v[:, 0]) ** 2 + (cmd[:, 1] - v[:, 1]) ** 2))
     raw = np.stack([
-        np.exp(-4 * ((cmd[:, 0] - v[:, 0]) ** 2 + (cmd[:, 1] - v[:, 1]) ** 2)),
+        track_lin,
         np.exp(-4 * (cmd[:, 2] - om[:, 2]) ** 2),
-        air * h.sum(1) * np.clip((cmd[:, 0] - ramp_lo) / (ramp_hi - ramp_lo), 0.0, 1.0),
+        air * h.sum(1) * np.clip((cmd[:, 0] - ramp_lo) / (ramp_hi - ramp_lo), 0.0, 1.0) * (track_lin if gated else 1),
         (tau ** 2).sum(1),
         ((a - a_prev) ** 2).sum(1),
         (((qd[:, 6:] - qd_prev) / dt) ** 2).sum(1),
