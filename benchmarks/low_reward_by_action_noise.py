@@ -49,14 +49,15 @@ def main(checkpoints: list[str], num_envs: int, steps: int, noise_stds: list[flo
     cfg.sim.num_envs = num_envs
     cfg.commands.resample_time = 0.0
     apply_overrides(cfg, overrides)
+    ramp_lo = cfg.rewards.air_command_ramp[0]  # commands split where the flight term starts to pay
     for path in checkpoints:
         policy = load_low_level_policy(path, device=torch.device("cpu"))
         for std in noise_stds:
             env = LowLevelEnv(cfg)  # a new env per case: the same seed, so the same commands and randomisation
             terms, counted, fell, commands = per_step_terms(env, policy, std, steps, seed=0)
-            fast = commands[:, 0] >= 1.2
+            fast = commands[:, 0] >= ramp_lo
             parts = []
-            for label, m in (("v_x < 1.2", counted & ~fast), ("v_x >= 1.2", counted & fast)):
+            for label, m in ((f"v_x < {ramp_lo}", counted & ~fast), (f"v_x >= {ramp_lo}", counted & fast)):
                 mean = terms[m].mean(0)
                 parts.append(f"{label}: " + ", ".join(f"{k} {v:+.3f}" for k, v in zip(env.term_names, mean.tolist()))
                              + f" (total {mean.sum():+.3f})")

@@ -318,6 +318,11 @@ def test_resample_commands_turns_in_place_on_its_share_of_draws(share):
     m = len(c)
     assert abs(in_place.mean() - share) < 5 * np.sqrt(share * (1 - share) / m) + 1e-9
     # w_z keeps its uniform draw on both kinds of draw; v_x of the others stays uniform over its range
+    def uniform_moments(i):
+        return (lo[i] + hi[i]) / 2, (hi[i] - lo[i]) / np.sqrt(12)
+
     for w_z in (c[in_place, 2], c[~in_place, 2]) if share else (c[:, 2],):
-        assert abs(w_z.mean()) < 0.05 and abs(w_z.std() - 3.14 / np.sqrt(12)) < 0.03
-    assert abs(c[~in_place, 0].mean() - 1.2) < 0.03 and abs(c[~in_place, 0].std() - 2.4 / np.sqrt(12)) < 0.03
+        mean, std = uniform_moments(2)
+        assert abs(w_z.mean() - mean) < 0.05 and abs(w_z.std() - std) < 0.03
+    mean, std = uniform_moments(0)
+    assert abs(c[~in_place, 0].mean() - mean) < 0.03 and abs(c[~in_place, 0].std() - std) < 0.03
