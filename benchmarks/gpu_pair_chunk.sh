@@ -4,18 +4,20 @@
 # trains over a frozen low-level checkpoint. Each is benchmarks/gpu_train_chunk.sh with its own settings:
 #   LOW_RESUME / HIGH_RESUME  checkpoint to continue from (else the newest one kept under /tmp/keep)
 #   HIGH_LOW                  frozen low level for the high level (else the newest low-level checkpoint kept)
+#   LOW_EXTRA                 more `train low` arguments, e.g. "--runner-set algorithm.entropy_coef=0.0"
 #   HIGH_EXTRA                more `train high` arguments, e.g. "--reset-action-std 0.25" on the first chunk only
+#   LOW_ENVS / HIGH_ENVS      worlds of each (default 4096 each)
 #   BUDGET_S                  seconds for each chunk (both start together)
 # Results: everything gpu_train_chunk.sh copies to $OUT, packed into $OUT/results.tgz (one file: $OUT takes few).
-# usage: BUDGET_S=420 [LOW_RESUME=...] [HIGH_RESUME=...] [HIGH_LOW=...] [HIGH_EXTRA=...] bash benchmarks/gpu_pair_chunk.sh
+# usage: BUDGET_S=420 [LOW_RESUME=...] [LOW_EXTRA=...] [HIGH_RESUME=...] [HIGH_LOW=...] [HIGH_EXTRA=...] bash benchmarks/gpu_pair_chunk.sh
 set -uo pipefail
 OUT=${OUT:?set OUT}
 HERE=$(cd "$(dirname "$0")" && pwd)
 STAGE=$(mktemp -d)
-OUT=$STAGE TASK=low RESUME=${LOW_RESUME:-} bash "$HERE/gpu_train_chunk.sh" > "$STAGE/summary_low.txt" 2>&1 &
+OUT=$STAGE TASK=low NUM_ENVS=${LOW_ENVS:-4096} RESUME=${LOW_RESUME:-} ARGS="${LOW_EXTRA:-}" bash "$HERE/gpu_train_chunk.sh" > "$STAGE/summary_low.txt" 2>&1 &
 low_pid=$!
 HIGH_ARGS="${HIGH_LOW:+--low $HIGH_LOW} ${HIGH_EXTRA:-}"
-OUT=$STAGE TASK=high RESUME=${HIGH_RESUME:-} ARGS="$HIGH_ARGS" bash "$HERE/gpu_train_chunk.sh" \
+OUT=$STAGE TASK=high NUM_ENVS=${HIGH_ENVS:-4096} RESUME=${HIGH_RESUME:-} ARGS="$HIGH_ARGS" bash "$HERE/gpu_train_chunk.sh" \
   > "$STAGE/summary_high.txt" 2>&1
 high_status=$?
 wait "$low_pid"; low_status=$?
