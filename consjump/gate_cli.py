@@ -63,8 +63,8 @@ def add_eval_gate_args(p: argparse.ArgumentParser) -> None:
 
     p.add_argument("checkpoint", help="high-level policy: rsl_rl model_<it>.pt or a TorchScript export")
     p.add_argument("--low", default=None, metavar="CHECKPOINT",
-                   help="the frozen low level (default: low_checkpoint of the run's config.json beside CHECKPOINT, "
-                        "else the shipped checkpoints/low/policy.pt)")
+                   help="the frozen low level (default: low_checkpoint of the config.json or training_config.json "
+                        "beside CHECKPOINT, else the shipped checkpoints/low/policy.pt)")
     p.add_argument("--suite", action="append", choices=SUITES, default=[],
                    help="suite to run (repeatable; default: all)")
     p.add_argument("--episodes", type=int, default=100, help="episodes of the random, height and moving suites")
@@ -82,19 +82,29 @@ def add_eval_gate_args(p: argparse.ArgumentParser) -> None:
 
 
 def resolve_low_checkpoint(checkpoint: str, low: str | None) -> str:
-    """--low if given; else the low level the high-level run was trained on; else the shipped one."""
+    """--low if given; else the low level the high level was trained over, as recorded (`low_checkpoint`) by its
+    run's config.json or a shipped policy's training_config.json beside CHECKPOINT; else the shipped low level.
+    A relative recorded path is relative to that file's folder, so a shipped gate policy carries its frozen low
+    level beside it: a gate policy is only as good as the low level it was trained over."""
     import json
+    from pathlib import Path
 
     from consjump.demo import DEFAULT_LOW
 
     if low is not None:
         return low
-    config = os.path.join(os.path.dirname(os.path.abspath(checkpoint)), "config.json")
-    if os.path.isfile(config):
-        with open(config) as f:
-            recorded = json.load(f).get("low_checkpoint")
+    folder = Path(checkpoint).resolve().parent
+    for name in ("config.json", "training_config.json"):
+        config = folder / name
+        if not config.is_file():
+            continue
+        recorded = json.loads(config.read_text()).get("low_checkpoint")
         if recorded:
-            return recorded
+            path = folder / recorded
+            if not path.is_file():
+                raise FileNotFoundError(f"{config}: low_checkpoint {recorded!r} not found at {path} "
+                                        "(pass --low CHECKPOINT)")
+            return str(path)
     return str(DEFAULT_LOW)
 
 
@@ -161,9 +171,10 @@ def _print_perception(p: dict) -> None:
 
 # -- demo ---------------------------------------------------------------------------------------------------------
 def add_demo_args(p: argparse.ArgumentParser) -> None:
-    from consjump.demo import DEFAULT_HIGH, DEFAULT_LOW
+    from consjump.demo import DEFAULT_HIGH
 
-    p.add_argument("--low", default=str(DEFAULT_LOW), help="low-level policy (default: the shipped one)")
+    p.add_argument("--low", default=None, help="low-level policy (default: the one the high-level policy was "
+                                                "trained over, as its training_config.json records it)")
     p.add_argument("--high", default=str(DEFAULT_HIGH), help="high-level policy (default: the shipped one)")
     p.add_argument("--gates", type=int, default=4, help="random gates, one episode each, run in parallel")
     p.add_argument("--device", default="cpu")
@@ -177,8 +188,8 @@ def run_demo(args) -> int:
 
     from consjump.demo import print_rows, require_file, run_demo_episodes
 
-    low = require_file(Path(args.low), "low-level policy", "--low")
     high = require_file(Path(args.high), "high-level policy", "--high")
+    low = require_file(Path(resolve_low_checkpoint(args.high, args.low)), "low-level policy", "--low")
     rows = run_demo_episodes(low, high, gates=args.gates, device=args.device, seed=args.seed, out=args.out)
     print_rows(rows)
     print(f"rollout: {args.out}")

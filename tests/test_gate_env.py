@@ -270,6 +270,27 @@ def test_cli_demo_names_the_missing_shipped_policy(tmp_path, low_ckpt):
         args.func(args)
 
 
+def test_gate_policy_finds_the_low_level_it_was_trained_over(tmp_path):
+    from consjump.demo import DEFAULT_LOW
+
+    high = tmp_path / "high" / "policy.pt"
+    high.parent.mkdir()
+    high.write_bytes(b"")
+    (tmp_path / "high" / "low_policy.pt").write_bytes(b"")
+    assert gate_cli.resolve_low_checkpoint(str(high), None) == str(DEFAULT_LOW)  # nothing recorded
+    shipped = tmp_path / "high" / "training_config.json"
+    shipped.write_text(json.dumps({"low_checkpoint": "low_policy.pt"}))  # relative to the file's folder
+    assert gate_cli.resolve_low_checkpoint(str(high), None) == str(tmp_path / "high" / "low_policy.pt")
+    assert gate_cli.resolve_low_checkpoint(str(high), "given.pt") == "given.pt"
+    run_low = tmp_path / "run_low.pt"
+    run_low.write_bytes(b"")
+    (tmp_path / "high" / "config.json").write_text(json.dumps({"low_checkpoint": str(run_low)}))  # a run's, absolute
+    assert gate_cli.resolve_low_checkpoint(str(high), None) == str(run_low)
+    run_low.unlink()
+    with pytest.raises(FileNotFoundError, match=r"config.json: low_checkpoint .*run_low.pt.* not found"):
+        gate_cli.resolve_low_checkpoint(str(high), None)
+
+
 # -- evaluation ---------------------------------------------------------------------------------------------------
 def test_suites_are_seeded_and_shaped_as_specified():
     from consjump.config import GateConfig
