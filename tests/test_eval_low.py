@@ -200,6 +200,19 @@ def test_end_to_end_writes_report_and_plots(e2e):
     assert all(0 <= b["fall_rate"] <= 1 for b in saved["bins"])
 
 
+def test_rollout_hook_sees_every_steps_observations(env, untrained):
+    from consjump.evaluation.low_level import _CRITIC_LIN_VEL_XY, rollout
+
+    seen = []
+    trace = rollout(env, load_low_level_policy(untrained), TINY,
+                    on_step=lambda t, obs: seen.append((t, obs["critic"][:, _CRITIC_LIN_VEL_XY].clone(),
+                                                        obs["amp"].shape)))
+    assert [t for t, _, _ in seen] == list(range(TINY.steps(DT)))
+    assert all(shape == (TINY.num_worlds, 43) for _, _, shape in seen)
+    # the hook's observations are the ones the trace recorded, step by step
+    torch.testing.assert_close(torch.stack([v for _, v, _ in seen]), trace.velocity[:, :, :2])
+
+
 def test_env_that_does_not_fit_the_suite_fails_clearly(env, untrained, tmp_path):
     bigger = LowEvalSuite(v_x=TINY.v_x, w_z=TINY.w_z, trials=3, episode_s=TINY.episode_s, skip_s=TINY.skip_s)
     with pytest.raises(ValueError, match="the suite needs 6 worlds .* the env has 2; build it from"):

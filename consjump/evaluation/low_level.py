@@ -154,8 +154,9 @@ def _check_env(env: LowLevelEnv, suite: LowEvalSuite) -> None:
 
 
 @torch.no_grad()
-def rollout(env: LowLevelEnv, policy, suite: LowEvalSuite) -> Trace:
-    """Reset every world, hold each world's suite command and run one episode of the deterministic policy."""
+def rollout(env: LowLevelEnv, policy, suite: LowEvalSuite, on_step=None) -> Trace:
+    """Reset every world, hold each world's suite command and run one episode of the deterministic policy;
+    on_step(t, obs), if given, sees the observations after every step (e.g. to keep the AMP states)."""
     _check_env(env, suite)
     steps, n = suite.steps(env.control_dt), env.num_envs
     commands = suite.commands(env.device)
@@ -175,6 +176,8 @@ def rollout(env: LowLevelEnv, policy, suite: LowEvalSuite) -> Trace:
         velocity[t, :, :2] = obs["critic"][:, _CRITIC_LIN_VEL_XY]
         velocity[t, :, 2] = obs["policy"][:, _POLICY_ANG_VEL_Z]
         contact[t] = contact_view > 0.5
+        if on_step is not None:
+            on_step(t, obs)
     return Trace(velocity.cpu(), contact.cpu(), alive.cpu(), fell.cpu(), commands.cpu(), env.control_dt)
 
 

@@ -1,0 +1,98 @@
+"""What the style reward asks for at each speed: a low-level checkpoint's own discriminator scores every reference
+clip and the policy's gait at each commanded speed (TRAINING.md, session 9: the policy does not pace below 1.2 m/s).
+
+usage: python benchmarks/amp_style_by_gait.py [CHECKPOINT] [--trials N] [--episode-s S] [--motions PATH]
+(defaults: the shipped checkpoints/low/policy.pt, 4 trials per speed, 6 s episodes, the built-in library).
+Prints, per reference clip and per commanded v_x (w_z = 0, randomisation on), the mean discriminator score D and the
+style reward max(0, 1 - 0.25 (D - 1)^2) of consecutive AMP-state pairs (control_dt apart), with the policy's lateral
+and diagonal pair agreement beside it: if the reference paces score no higher than the policy's gait, the style
+reward does not ask for a pace."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import torch
+import warp as wp
+
+from consjump import amp_state
+from consjump.envs.low_level import LowLevelEnv
+from consjump.evaluation.low_level import LowEvalSuite, gait_statistics, rollout, steady_mask, suite_env_config
+from consjump.motions.library import MotionLibrary
+from consjump.policy import load_low_level_policy
+from consjump.training.amp.amp_ppo import AMPConfig
+from consjump.training.amp.discriminator import Discriminator, style_reward_from_scores
+
+SPEEDS = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.6, 2.0, 2.4)
+
+
+def load_discriminator(path: str) -> Discriminator:
+    """The checkpoint's discriminator (its normaliser inside), with the default AMP network shape."""
+    ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    if "amp_discriminator_state_dict" not in ckpt:
+        raise ValueError(f"{path}: no amp_discriminator_state_dict (not a `consjump train low` checkpoint)")
+    cfg = AMPConfig()
+    d = Discriminator(amp_state.DIM, cfg.hidden_dims, cfg.activation)
+    d.load_state_dict(ckpt["amp_discriminator_state_dict"])
+    return d.eval()
+
+
+@torch.no_grad()
+def reference_scores(d: Discriminator, library: MotionLibrary, dt: float) -> list[tuple[str, str, float, float]]:
+    """(clip, tags, mean D, mean style reward) over every dt-spaced pair of each clip."""
+    rows = []
+    for i, clip in enumerate(library.clips):
+        t = torch.arange(0.0, max(clip.duration - dt, 0.0), dt, dtype=torch.float64)
+        idx = torch.full_like(t, i, dtype=torch.long)
+        score = d.score(library.amp_states_at(idx, t), library.amp_states_at(idx, t + dt))
+        reward = style_reward_from_scores(score)
+        rows.append((clip.name, ",".join(clip.tags), score.mean().item(), reward.mean().item()))
+    return rows
+
+
+@torch.no_grad()
+def policy_scores(d: Discriminator, checkpoint: str, trials: int, episode_s: float):
+    """Per commanded v_x: mean D and style reward of the policy's steady pairs, lateral and diagonal agreement."""
+    suite = LowEvalSuite(v_x=SPEEDS, w_z=(0.0,), trials=trials, episode_s=episode_s, skip_s=1.0)
+    env = LowLevelEnv(suite_env_config(suite))
+    states = []
+    trace = rollout(env, load_low_level_policy(checkpoint, device=torch.device("cpu")), suite,
+                    on_step=lambda t, obs: states.append(obs["amp"].clone()))
+    s = torch.stack(states)  # (T, N, 43)
+    mask = steady_mask(trace.alive, suite.skip_steps(env.control_dt))
+    pair_ok = mask[1:] & mask[:-1]
+    score = d.score(s[:-1].reshape(-1, amp_state.DIM), s[1:].reshape(-1, amp_state.DIM)).reshape(pair_ok.shape)
+    reward = style_reward_from_scores(score)
+    gait = gait_statistics(trace.contact, mask, trace.dt)
+    rows = []
+    for k, v in enumerate(SPEEDS):
+        w = slice(k * trials, (k + 1) * trials)
+        ok = pair_ok[:, w]
+        rows.append((v, score[:, w][ok].mean().item(), reward[:, w][ok].mean().item(),
+                     gait["lateral_agreement"][w].mean().item(), gait["diagonal_agreement"][w].mean().item()))
+    return env.control_dt, rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("checkpoint", nargs="?",
+                        default=str(Path(__file__).resolve().parents[1] / "checkpoints/low/policy.pt"))
+    parser.add_argument("--trials", type=int, default=4)
+    parser.add_argument("--episode-s", type=float, default=6.0)
+    parser.add_argument("--motions", default=None, help="motion library folder or file (default: built-in)")
+    args = parser.parse_args()
+    wp.config.quiet = True
+    d = load_discriminator(args.checkpoint)
+    dt, rows = policy_scores(d, args.checkpoint, args.trials, args.episode_s)
+    print(f"policy {args.checkpoint}, w_z = 0, {args.trials} trials per speed")
+    print(" v_x     D   style  lateral diagonal")
+    for v, score, reward, lat, diag in rows:
+        print(f"{v:4.1f} {score:+6.2f} {reward:6.3f}   {lat:5.2f}   {diag:5.2f}")
+    print("reference clips (pairs control_dt apart)")
+    for name, tags, score, reward in reference_scores(d, MotionLibrary.load(args.motions), dt):
+        print(f"{name:18s} {tags:12s} {score:+6.2f} {reward:6.3f}")
+
+
+if __name__ == "__main__":
+    main()
