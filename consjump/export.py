@@ -86,12 +86,14 @@ def verify_exports(actor: MLPActor, torchscript: Path, onnx_path: Path, samples:
 
 
 def _training_config(checkpoint: Path) -> tuple[LowLevelEnvConfig, str]:
-    """The env config of the run (config.json beside the checkpoint, written by `consjump train low`), else the
-    defaults; the contract must state the gains and scale the policy was trained with."""
+    """The env config the policy was trained with (config.json of its run folder, or training_config.json beside a
+    shipped policy), else the defaults; the contract must state the gains and scale the policy was trained with."""
+    from consjump.training.runs import config_beside
+
     cfg = LowLevelEnvConfig()
-    run_config = checkpoint.parent / "config.json"
-    if not run_config.is_file():
-        return cfg, "defaults (no config.json beside the checkpoint)"
+    run_config = config_beside(checkpoint)
+    if run_config is None:
+        return cfg, "defaults (no config.json or training_config.json beside the checkpoint)"
     with open(run_config) as f:
         env = json.load(f).get("env", {})
     for section in ("sim", "actuator", "commands", "randomization"):
@@ -99,7 +101,7 @@ def _training_config(checkpoint: Path) -> tuple[LowLevelEnvConfig, str]:
             target = getattr(cfg, section)
             if hasattr(target, key):
                 setattr(target, key, tuple(value) if isinstance(value, list) else value)
-    return cfg, str(run_config.resolve())
+    return cfg, str(Path(run_config).resolve())
 
 
 def contract(checkpoint: Path, iteration: int | None, files: dict[str, str], verification: dict) -> dict:

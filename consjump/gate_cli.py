@@ -87,25 +87,23 @@ def resolve_low_checkpoint(checkpoint: str, low: str | None) -> str:
     A relative recorded path is relative to that file's folder, so a shipped gate policy carries its frozen low
     level beside it: a gate policy is only as good as the low level it was trained over."""
     import json
-    from pathlib import Path
 
     from consjump.demo import DEFAULT_LOW
+    from consjump.training.runs import config_beside
 
     if low is not None:
         return low
-    folder = Path(checkpoint).resolve().parent
-    for name in ("config.json", "training_config.json"):
-        config = folder / name
-        if not config.is_file():
-            continue
-        recorded = json.loads(config.read_text()).get("low_checkpoint")
-        if recorded:
-            path = folder / recorded
-            if not path.is_file():
-                raise FileNotFoundError(f"{config}: low_checkpoint {recorded!r} not found at {path} "
-                                        "(pass --low CHECKPOINT)")
-            return str(path)
-    return str(DEFAULT_LOW)
+    config = config_beside(checkpoint)
+    if config is None:
+        return str(DEFAULT_LOW)
+    with open(config) as f:
+        recorded = json.load(f).get("low_checkpoint")
+    if not recorded:
+        return str(DEFAULT_LOW)
+    path = os.path.join(os.path.dirname(config), recorded)
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"{config}: low_checkpoint {recorded!r} not found at {path} (pass --low CHECKPOINT)")
+    return path
 
 
 def run_eval_gate(args) -> int:

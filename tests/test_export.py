@@ -122,3 +122,9 @@ def test_contract_uses_the_runs_training_config(tmp_path):
     assert source.endswith("config.json")
     _, source = _training_config(tmp_path / "elsewhere" / "model_7.pt")
     assert source.startswith("defaults")
+    # a shipped policy keeps its run's config beside it as training_config.json
+    shipped = tmp_path / "shipped"
+    shipped.mkdir()
+    (shipped / "training_config.json").write_text(json.dumps({"env": {"actuator": {"kp": 45.0}}}))
+    cfg, source = _training_config(shipped / "policy.pt")
+    assert cfg.actuator.kp == 45.0 and source.endswith("training_config.json")

@@ -71,6 +71,20 @@ def start_run_dir(root: str, name: str, config: dict) -> str | None:
     return run_dir
 
 
+RUN_CONFIG_NAMES = ("config.json", "training_config.json")  # a run folder's; a shipped policy's (checkpoints/*/)
+
+
+def config_beside(checkpoint: str | os.PathLike) -> str | None:
+    """The training config recorded beside a checkpoint (a run folder's config.json, else the training_config.json a
+    shipped policy keeps beside it), or None: what exports and the gate tools read the training settings from."""
+    folder = os.path.dirname(os.path.abspath(checkpoint))
+    for name in RUN_CONFIG_NAMES:
+        path = os.path.join(folder, name)
+        if os.path.isfile(path):
+            return path
+    return None
+
+
 def _models(run: str) -> list[tuple[int, str]]:
     return [(int(m.group(1)), p) for p in glob.glob(os.path.join(run, "model_*.pt"))
             if (m := re.fullmatch(r"model_(\d+)\.pt", os.path.basename(p)))]
