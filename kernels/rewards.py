@@ -15,6 +15,7 @@ TERMS = (
     ("track_lin_vel_xy", TASK, 1.0),  # exp(-4 |v_cmd_xy - v_xy|^2)
     ("track_ang_vel_z", TASK, 0.5),  # exp(-4 (w_cmd_z - w_z)^2)
     ("feet_air_height", TASK, 2.4),  # m_air * sum_i h_foot_i * ramp(commanded v_x) [* track_lin_vel_xy's kernel]
+    ("gait_pace", TASK, 0.0),  # (lateral - diagonal contact agreement) * (1 - ramp(commanded v_x)), v_x command > 0
     ("torques", REGULARISATION, -1.0e-5),  # ||tau||^2
     ("action_rate", REGULARISATION, -0.01),  # ||a_t - a_{t-1}||^2
     ("joint_acc", REGULARISATION, -2.5e-7),  # ||qdd||^2
@@ -34,6 +35,16 @@ def air_command_ramp(v_cmd: float, lo: float, hi: float) -> float:
     return (v_cmd - lo) / (hi - lo)
 
 
+@wp.func
+def pace_coupling(c_fl: float, c_fr: float, c_rl: float, c_rr: float) -> float:
+    """Half the lateral pairs' (FL-RL, FR-RR) contact agreement minus half the diagonal pairs' (FL-RR, FR-RL): +1 in
+    a pace, -1 in a trot, 0 in a bound, a pronk or a stand. Not SPEC's: its style reward alone left a slow bound
+    where the issue asks for a pace (TRAINING.md, session 9), so this term names the gait the pace clips show."""
+    lateral = (1.0 - wp.abs(c_fl - c_rl)) + (1.0 - wp.abs(c_fr - c_rr))
+    diagonal = (1.0 - wp.abs(c_fl - c_rr)) + (1.0 - wp.abs(c_fr - c_rl))
+    return 0.5 * (lateral - diagonal)
+
+
 @wp.kernel
 def low_level_rewards(
     joint_q: wp.array(dtype=float),
@@ -41,6 +52,7 @@ def low_level_rewards(
     joint_qd_prev: wp.array2d(dtype=float),
     commands: wp.array2d(dtype=float),
     foot_height: wp.array2d(dtype=float),
+    foot_contact: wp.array2d(dtype=float),
     all_feet_air: wp.array(dtype=float),
     torques: wp.array2d(dtype=float),
     actions: wp.array2d(dtype=float),
@@ -78,22 +90,28 @@ def low_level_rewards(
         acc = (joint_vel(joint_qd, w, j) - joint_qd_prev[w, j]) / control_dt
         acc2 += acc * acc
     track_lin = wp.exp(-tracking_sharpness * (ex * ex + ey * ey))
-    air = all_feet_air[w] * heights * air_command_ramp(commands[w, 0], air_ramp_lo, air_ramp_hi)
+    fast = air_command_ramp(commands[w, 0], air_ramp_lo, air_ramp_hi)
+    air = all_feet_air[w] * heights * fast
     if air_gated_by_tracking != 0:
         air *= track_lin
+    pace = float(0.0)
+    if commands[w, 0] > 0.0:
+        pace = (1.0 - fast) * pace_coupling(foot_contact[w, 0], foot_contact[w, 1], foot_contact[w, 2],
+                                            foot_contact[w, 3])
     raw = wp.vector(
         track_lin,
         wp.exp(-tracking_sharpness * ez * ez),
         air,
+        pace,
         tau2,
         rate2,
         acc2,
-        length=6,
+        length=7,
         dtype=float,
     )
     task = float(0.0)
     reg = float(0.0)
-    for i in range(6):
+    for i in range(7):
         t = weights[i] * raw[i]
         terms[w, i] = t
         episode_sums[w, i] += t

@@ -169,37 +169,76 @@ def test_low_level_rewards_term_by_term(rng, gated):
     q, qd = random_states(rng, N)
     qd_prev = rng.normal(size=(N, 12)).astype(np.float32)
     cmd = rng.uniform(-1, 2.6, (N, 3)).astype(np.float32)
+    cmd[:5, 0] = 0.0  # turning in place: no gait_pace
     h = rng.uniform(0, 0.3, (N, 4)).astype(np.float32)
+    contact = (rng.random((N, 4)) < 0.5).astype(np.float32)
     air = (rng.random(N) < 0.5).astype(np.float32)
     tau = rng.normal(scale=20, size=(N, 12)).astype(np.float32)
     a, a_prev = rng.normal(size=(2, N, 12)).astype(np.float32)
-    weights = np.array([w for _, _, w in rewards.TERMS], np.float32) * rng.uniform(0.5, 2.0, rewards.NUM_TERMS)
+    # gait_pace's default weight is 0 (not SPEC's); give it one so the check covers it
+    weights = np.array([w or 0.5 for _, _, w in rewards.TERMS], np.float32) * rng.uniform(0.5, 2.0, rewards.NUM_TERMS)
     groups = np.array([g for _, g, _ in rewards.TERMS], np.int32)
     dt, sharp, r_task, r_reg, ramp_lo, ramp_hi = 0.02, 4.0, 0.8, 0.5, 1.2, 2.0
     terms = wp.zeros((N, rewards.NUM_TERMS), dtype=float, device=DEV)
     rew = wp.zeros(N, dtype=float, device=DEV)
     sums = wp.array(np.ones((N, rewards.NUM_TERMS), np.float32), dtype=float, device=DEV)
     wp.launch(rewards.low_level_rewards, N, [
-        arr(q.ravel()), arr(qd.ravel()), arr(qd_prev), arr(cmd), arr(h), arr(air), arr(tau), arr(a), arr(a_prev), dt,
-        sharp, ramp_lo, ramp_hi, gated, arr(weights), arr(groups, int), r_task, r_reg, terms, rew, sums], device=DEV)
+        arr(q.ravel()), arr(qd.ravel()), arr(qd_prev), arr(cmd), arr(h), arr(contact), arr(air), arr(tau), arr(a),
+        arr(a_prev), dt, sharp, ramp_lo, ramp_hi, gated, arr(weights), arr(groups, int), r_task, r_reg, terms, rew,
+        sums], device=DEV)
     v = rotate_inv(q[:, 3:7], qd[:, :3])
     om = rotate_inv(q[:, 3:7], qd[:, 3:6])
     track_lin = np.exp(-4 * ((cmd[:, 0] - v[:, 0]) ** 2 + (cmd[:, 1] - v[:, 1]) ** 2))
+    fast = np.clip((cmd[:, 0] - ramp_lo) / (ramp_hi - ramp_lo), 0.0, 1.0)
+    fl, fr, rl, rr = contact.T
+    pace = ((fl == rl).astype(float) + (fr == rr) - (fl == rr) - (fr == rl)) / 2 * (1 - fast) * (cmd[:, 0] > 0)
     raw = np.stack([
         track_lin,
         np.exp(-4 * (cmd[:, 2] - om[:, 2]) ** 2),
-        air * h.sum(1) * np.clip((cmd[:, 0] - ramp_lo) / (ramp_hi - ramp_lo), 0.0, 1.0) * (track_lin if gated else 1),
+        air * h.sum(1) * fast * (track_lin if gated else 1),
+        pace,
         (tau ** 2).sum(1),
         ((a - a_prev) ** 2).sum(1),
         (((qd[:, 6:] - qd_prev) / dt) ** 2).sum(1),
     ], 1)
     ref_terms = raw * weights
     np.testing.assert_allclose(terms.numpy(), ref_terms, rtol=2e-4, atol=1e-6)
-    ref_r = r_task * ref_terms[:, :3].sum(1) + r_reg * ref_terms[:, 3:].sum(1)
+    ref_r = r_task * ref_terms[:, :4].sum(1) + r_reg * ref_terms[:, 4:].sum(1)
     np.testing.assert_allclose(rew.numpy(), ref_r, rtol=2e-4, atol=1e-5)
     np.testing.assert_allclose(sums.numpy(), 1.0 + ref_terms, rtol=2e-4, atol=1e-5)
-    assert rewards.TERM_NAMES == ("track_lin_vel_xy", "track_ang_vel_z", "feet_air_height", "torques",
+    assert rewards.TERM_NAMES == ("track_lin_vel_xy", "track_ang_vel_z", "feet_air_height", "gait_pace", "torques",
                                   "action_rate", "joint_acc")
+
+
+def test_gait_pace_scores_canonical_gaits():
+    """Contact patterns (FL, FR, RL, RR) of textbook gaits: the term pays a pace, charges a trot and is neutral to a
+    bound, a pronk, a stand and any gait at a fast command (where the flight term pays instead)."""
+    patterns = {  # gait: (contacts, reward at v_x = 0.6, reward at v_x = 2.2)
+        "pace": ([1, 0, 1, 0], 1.0, 0.0),
+        "pace, other side": ([0, 1, 0, 1], 1.0, 0.0),
+        "trot": ([1, 0, 0, 1], -1.0, 0.0),
+        "bound": ([1, 1, 0, 0], 0.0, 0.0),
+        "stand": ([1, 1, 1, 1], 0.0, 0.0),
+        "three legs": ([1, 1, 1, 0], 0.0, 0.0),
+    }
+    n = 2 * len(patterns)
+    contact = np.array([c for c, _, _ in patterns.values()] * 2, np.float32)
+    cmd = np.zeros((n, 3), np.float32)
+    cmd[: n // 2, 0], cmd[n // 2:, 0] = 0.6, 2.2
+    q = np.zeros((n, 19), np.float32)
+    q[:, 6] = 1.0  # identity base orientation (x, y, z, w)
+    zeros12 = np.zeros((n, 12), np.float32)
+    weights = np.array([1.0 if name == "gait_pace" else 0.0 for name in rewards.TERM_NAMES], np.float32)
+    groups = np.array([g for _, g, _ in rewards.TERMS], np.int32)
+    terms = wp.zeros((n, rewards.NUM_TERMS), dtype=float, device=DEV)
+    rew = wp.zeros(n, dtype=float, device=DEV)
+    sums = wp.zeros((n, rewards.NUM_TERMS), dtype=float, device=DEV)
+    wp.launch(rewards.low_level_rewards, n, [
+        arr(q.ravel()), arr(np.zeros(n * 18, np.float32)), arr(zeros12), arr(cmd), arr(np.zeros((n, 4), np.float32)),
+        arr(contact), arr(np.zeros(n, np.float32)), arr(zeros12), arr(zeros12), arr(zeros12), 0.02, 4.0, 1.2, 2.0, 1,
+        arr(weights), arr(groups, int), 1.0, 0.5, terms, rew, sums], device=DEV)
+    expected = [slow for _, slow, _ in patterns.values()] + [fast for _, _, fast in patterns.values()]
+    np.testing.assert_allclose(rew.numpy(), expected, atol=1e-6)
 
 
 def test_terminations_tilt_nan_and_timeout(rng):

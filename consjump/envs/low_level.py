@@ -128,8 +128,8 @@ class LowLevelEnv:
         s.latch_actions()
         s.physics_step()
         wp.launch(rewards.low_level_rewards, n, [
-            s.state_0.joint_q, s.state_0.joint_qd, self.joint_qd_prev, self.commands, s.foot_height, s.all_feet_air,
-            s.torques, s.actions, self.last_actions, self.control_dt, rc.tracking_sharpness,
+            s.state_0.joint_q, s.state_0.joint_qd, self.joint_qd_prev, self.commands, s.foot_height, s.foot_contact,
+            s.all_feet_air, s.torques, s.actions, self.last_actions, self.control_dt, rc.tracking_sharpness,
             *map(float, rc.air_command_ramp), int(rc.air_gated_by_tracking),
             self.reward_weights, self.reward_groups, rc.task_ratio, rc.reg_ratio,
             self.terms, self.reward, self.episode_sums])
