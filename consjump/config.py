@@ -77,8 +77,8 @@ class RewardConfig:
     reg_ratio: float = 0.5
     tracking_sharpness: float = 4.0  # the 4 in exp(-4 |error|^2)
     # feet_air_height is scaled by a ramp of the commanded v_x, 0 below lo and 1 above hi (our choice: the first
-    # GPU run hopped at every speed for SPEC's ungated term); (0.0, 0.0) is SPEC's ungated term. gait_pace (weight 0
-    # by default: SPEC has no such term) is scaled by the complement, 1 - ramp, so it pays where a pace is wanted.
+    # GPU run hopped at every speed for SPEC's ungated term); (0.0, 0.0) is SPEC's ungated term. gait_pace (not in
+    # SPEC: its weight 0 is SPEC's reward) is scaled by the complement, 1 - ramp, so it pays where a pace is wanted.
     air_command_ramp: tuple[float, float] = (1.2, 2.0)
     # feet_air_height is also multiplied by exp(-4 |v_cmd_xy - v_xy|^2), the linear tracking kernel (our choice: a
     # resumed GPU run gave up speed for foot height, which the ungated term paid better; TRAINING.md, session 8).

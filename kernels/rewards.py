@@ -15,7 +15,7 @@ TERMS = (
     ("track_lin_vel_xy", TASK, 1.0),  # exp(-4 |v_cmd_xy - v_xy|^2)
     ("track_ang_vel_z", TASK, 0.5),  # exp(-4 (w_cmd_z - w_z)^2)
     ("feet_air_height", TASK, 2.4),  # m_air * sum_i h_foot_i * ramp(commanded v_x) [* track_lin_vel_xy's kernel]
-    ("gait_pace", TASK, 0.0),  # (lateral - diagonal contact agreement) * (1 - ramp(commanded v_x)), v_x command > 0
+    ("gait_pace", TASK, 0.5),  # (lateral - diagonal contact agreement) * (1 - ramp(commanded v_x)), v_x command > 0
     ("torques", REGULARISATION, -1.0e-5),  # ||tau||^2
     ("action_rate", REGULARISATION, -0.01),  # ||a_t - a_{t-1}||^2
     ("joint_acc", REGULARISATION, -2.5e-7),  # ||qdd||^2
