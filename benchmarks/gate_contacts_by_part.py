@@ -1,0 +1,132 @@
+"""Which part of the robot strikes which bar of the gate: the robot-gate contacts of a gate policy on random gates,
+tallied by robot link (trunk, hip, thigh, calf, foot of the front or rear legs), by bar (top, bottom, sides) and by
+how the episode ended (TRAINING.md, session 10: nearly every episode touches the frame, and most falls come after
+the base has crossed it).
+
+usage: python benchmarks/gate_contacts_by_part.py [CHECKPOINT] [--low LOW] [--episodes N] [--num-envs N] [--seed S]
+(defaults: the shipped checkpoints/high/policy.pt over the low level its training_config.json names, 200 gates of
+the `random` suite, seed 0, as `consjump eval gate --suite random`). Contacts are sampled once per low-level step
+(the solver's contact list after the step's last substep), only in each world's first episode. Prints, per outcome,
+the share of episodes in which each (link, bar) pair touched, and the mean number of touching steps per episode."""
+
+from __future__ import annotations
+
+import argparse
+import collections
+from pathlib import Path
+
+import numpy as np
+import torch
+import warp as wp
+
+from consjump.envs.gate_env import GateEnv, GateEnvConfig, load_high_level_policy
+from consjump.evaluation.gate_suites import STAT_NAMES, build_suite, first_episodes
+from consjump.gate_cli import resolve_low_checkpoint
+from consjump.kernels import contacts as ck
+from consjump.policy import load_low_level_policy
+
+REPO = Path(__file__).resolve().parents[1]
+BARS = ("top", "bottom", "side", "side")  # in the order scenes.builder.add_gate_bars adds them
+KIND_NAMES = {ck.SHAPE_TRUNK: "trunk", ck.SHAPE_HIP: "hip", ck.SHAPE_THIGH: "thigh", ck.SHAPE_CALF: "calf",
+              ck.SHAPE_FOOT: "foot"}
+
+
+def robot_part_names(env: GateEnv) -> np.ndarray:
+    """A readable part per shape: 'front calf', 'rear foot', 'trunk', ... ('' for shapes that are not the robot's)."""
+    kinds = env.sim.layout.shape_kind
+    names = []
+    for s, label in enumerate(env.sim.model.shape_label):
+        kind = KIND_NAMES.get(int(kinds[s]))
+        if kind is None:
+            names.append("")
+            continue
+        leg = label.rsplit("/", 1)[-1][:2]
+        end = {"FL": "front ", "FR": "front ", "RL": "rear ", "RR": "rear "}.get(leg, "")
+        names.append(end + kind)
+    return np.array(names)
+
+
+class ContactTally:
+    """Per world of the first episode: the set of steps at which each (part, bar) pair was in contact."""
+
+    def __init__(self, env: GateEnv):
+        self.env = env
+        self.part = robot_part_names(env)
+        self.kind = env.sim.layout.shape_kind
+        self.world = env.sim.model.shape_world.numpy()
+        self.gate_start = env.sim.layout.gate_shape_start
+        self.ended = np.zeros(env.num_envs, dtype=bool)
+        self.steps = [collections.Counter() for _ in range(env.num_envs)]
+
+    def inner_step(self, env: GateEnv, k: int) -> None:
+        c = env.sim.contacts
+        count = int(c.rigid_contact_count.numpy()[0])
+        if count == 0:
+            return
+        s0 = c.rigid_contact_shape0.numpy()[:count]
+        s1 = c.rigid_contact_shape1.numpy()[:count]
+        force = np.linalg.norm(env.sim.obs_last.contact_f.numpy()[:count, :3], axis=1)
+        valid = (s0 >= 0) & (s1 >= 0) & (force > 0.0)
+        s0, s1 = s0[valid], s1[valid]
+        gate0 = self.kind[s0] == ck.SHAPE_GATE
+        gate1 = self.kind[s1] == ck.SHAPE_GATE
+        pair = gate0 ^ gate1
+        gate = np.where(gate0, s0, s1)[pair]
+        robot = np.where(gate0, s1, s0)[pair]
+        seen = set()
+        for g, r in zip(gate, robot):
+            w = int(self.world[r])
+            if self.ended[w] or not self.part[r]:
+                continue
+            seen.add((w, self.part[r], BARS[int(g - self.gate_start[w])]))
+        for w, part, bar in seen:
+            self.steps[w][(part, bar)] += 1
+
+    def after_step(self) -> None:
+        self.ended |= self.env.done_t.bool().cpu().numpy()
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("checkpoint", nargs="?", default=str(REPO / "checkpoints" / "high" / "policy.pt"))
+    p.add_argument("--low", default=None)
+    p.add_argument("--episodes", type=int, default=200)
+    p.add_argument("--num-envs", type=int, default=200)
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args()
+    if args.episodes != args.num_envs:
+        raise SystemExit("--episodes must equal --num-envs: the tally follows one batch of first episodes")
+
+    high = load_high_level_policy(args.checkpoint, device="cpu")
+    low_path = resolve_low_checkpoint(args.checkpoint, args.low)
+    cfg = GateEnvConfig()
+    cfg.low.sim.num_envs, cfg.low.sim.device, cfg.low.sim.seed = args.num_envs, "cpu", args.seed
+    env = GateEnv(cfg, load_low_level_policy(low_path, device="cpu"))
+    spec = build_suite("random", cfg.low.gate, args.episodes, args.seed)
+    obs = env.reset_with_gates(torch.from_numpy(spec.gates))
+    env.set_gate_shift(torch.from_numpy(spec.trigger_distance), torch.from_numpy(spec.shift_y))
+    tally = ContactTally(env)
+    env.on_inner_step = tally.inner_step
+    with wp.ScopedDevice("cpu"):
+        stats, finished = first_episodes(env, high, obs, tally.after_step)
+    col = {name: stats[:, i].numpy() for i, name in enumerate(STAT_NAMES)}
+    success = (col["passed"] == 1.0) & (col["fell"] == 0.0)
+    outcome = np.where(success, "success", np.where(col["fell"] == 1.0,
+                       np.where(col["passed"] == 1.0, "fell after passing", "fell before passing"), "other"))
+
+    print(f"high {args.checkpoint}\nlow {low_path}\n{args.episodes} random gates, seed {args.seed}")
+    pairs = sorted({key for counter in tally.steps for key in counter})
+    groups = ("success", "fell after passing", "fell before passing", "other")
+    for group in groups:
+        worlds = np.flatnonzero(outcome == group)
+        if len(worlds) == 0:
+            continue
+        print(f"\n{group}: {len(worlds)} episodes; share of them with contact / mean contact steps per episode")
+        for part, bar in pairs:
+            hits = np.array([tally.steps[w][(part, bar)] for w in worlds])
+            if hits.any():
+                print(f"  {part:12s} x {bar:6s}  {np.mean(hits > 0):5.0%}  {hits.mean():5.2f}")
+
+
+if __name__ == "__main__":
+    main()
