@@ -177,6 +177,19 @@ def apply_overrides(cfg, overrides: list[str]):
             target[leaf] = value
         elif not hasattr(target, leaf):
             raise ValueError(f"override {item!r}: no field {leaf!r} in {type(target).__name__}")
+        elif isinstance(getattr(target, leaf), bool):
+            setattr(target, leaf, _as_bool(item, value))
         else:
             setattr(target, leaf, value)
     return cfg
+
+
+def _as_bool(item: str, value: object) -> bool:
+    """A switch takes True/False, true/false or 1/0; anything else (a typo) is refused rather than read as truthy."""
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int) and value in (0, 1):
+        return bool(value)
+    if isinstance(value, str) and value.lower() in ("true", "false"):
+        return value.lower() == "true"
+    raise ValueError(f"override {item!r}: this field is a switch, give true or false")

@@ -11,11 +11,14 @@ import os
 from consjump.config import apply_overrides
 
 
-def _env_cfg(args, num_envs: int):
-    from consjump.envs.gate_env import GateEnvConfig
+def _env_cfg(args, num_envs: int, policy_checkpoint: str | None = None):
+    """The gate env of a job; evaluating a policy, its o_H takes the gate distance if its training's did."""
+    from consjump.envs.gate_env import GateEnvConfig, recorded_gate_distance_obs
 
     cfg = GateEnvConfig()
     cfg.low.sim.num_envs, cfg.low.sim.device, cfg.low.sim.seed = num_envs, args.device, args.seed
+    if policy_checkpoint is not None:
+        cfg.gate_distance_obs = recorded_gate_distance_obs(policy_checkpoint)
     apply_overrides(cfg, args.set)
     return cfg
 
@@ -123,10 +126,10 @@ def run_eval_gate(args) -> int:
         raise ValueError(f"--episodes and --num-envs must be positive, got {args.episodes}, {args.num_envs}")
     suites = args.suite or list(SUITES)
     device = torch_device(args.device)
-    high = load_high_level_policy(args.checkpoint, device=device)
+    cfg = _env_cfg(args, args.num_envs, args.checkpoint)
+    high = load_high_level_policy(args.checkpoint, device=device, gate_distance_obs=cfg.gate_distance_obs)
     low_path = resolve_low_checkpoint(args.checkpoint, args.low)
     low = load_low_level_policy(low_path, device=device)
-    cfg = _env_cfg(args, args.num_envs)
     cfg.record_inner_trace = True
     env = GateEnv(cfg, low)
     out = args.out or default_eval_dir("gate")

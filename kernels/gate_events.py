@@ -21,6 +21,17 @@ from consjump.kernels.observations import write_proprioception
 
 POLICY_DIM = 38  # w 3, g 3, q 12, qd 12, dphi_z 1, d_BG 3, a_H_{t-1} 2, l_out, l_in
 CRITIC_DIM = 41  # + base linear velocity (world frame)
+# With GateEnvConfig.gate_distance_obs (our extension, off by default) o_H gains one value at this index, the
+# distance base -> gate centre, and the critic's base velocity moves up by one.
+GATE_DISTANCE = POLICY_DIM
+
+
+def policy_dim(gate_distance_obs: bool) -> int:
+    return POLICY_DIM + int(gate_distance_obs)
+
+
+def critic_dim(gate_distance_obs: bool) -> int:
+    return CRITIC_DIM + int(gate_distance_obs)
 NUM_ACTIONS = 2  # (v_x_cmd, w_z_cmd)
 
 # Reward terms in buffer order (name, default weight); r = sum of weight * raw term.
@@ -358,11 +369,13 @@ def high_level_observations(
     nominal_q: wp.array(dtype=float),
     gate: wp.array2d(dtype=float),
     last_actions: wp.array2d(dtype=float),
+    gate_distance_obs: int,
     policy_obs: wp.array2d(dtype=float),
     critic_obs: wp.array2d(dtype=float),
 ):
     """o_H (SPEC eq. 8): w and g in the base frame and q - q_nominal, qd as the low level sees them; d_BG (unit,
-    world frame), dphi_z, a_H_{t-1} (raw), l_out, l_in. The critic adds the base linear velocity (world frame)."""
+    world frame), dphi_z, a_H_{t-1} (raw), l_out, l_in; then, if gate_distance_obs, the distance to the gate centre.
+    The critic adds the base linear velocity (world frame)."""
     w = wp.tid()
     write_proprioception(joint_q, joint_qd, nominal_q, policy_obs, w)
     v = base_lin_vel_world(joint_qd, w)
@@ -374,10 +387,14 @@ def high_level_observations(
     policy_obs[w, 35] = last_actions[w, 1]
     policy_obs[w, 36] = gate[w, 3]
     policy_obs[w, 37] = gate[w, 4]
-    for i in range(POLICY_DIM):
+    n = POLICY_DIM
+    if gate_distance_obs != 0:
+        policy_obs[w, GATE_DISTANCE] = wp.length(wp.vec3(gate[w, 0], gate[w, 1], gate[w, 2]) - base_pos(joint_q, w))
+        n = POLICY_DIM + 1
+    for i in range(n):
         critic_obs[w, i] = policy_obs[w, i]
     for i in range(3):
-        critic_obs[w, POLICY_DIM + i] = v[i]
+        critic_obs[w, n + i] = v[i]
 
 
 @wp.kernel

@@ -72,6 +72,13 @@ def test_override_sets_one_reward_weight_and_refuses_unknown_keys():
         apply_overrides(LowLevelEnvConfig(), ["rewards.weights.torques.x=1.0"])
 
 
+def test_switch_overrides_take_true_or_false_only():
+    for text, expected in (("false", False), ("True", True), ("0", False), ("true", True)):
+        assert apply_overrides(LowLevelEnvConfig(), [f"sim.use_graph={text}"]).sim.use_graph is expected
+    with pytest.raises(ValueError, match="'sim.use_graph=ture': this field is a switch, give true or false"):
+        apply_overrides(LowLevelEnvConfig(), ["sim.use_graph=ture"])
+
+
 def test_cli_reports_bad_input_with_exit_code_2(capsys):
     assert main(["bench", "--num-envs", "0"]) == 2
     assert "num_envs must be positive" in capsys.readouterr().err

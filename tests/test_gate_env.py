@@ -257,6 +257,36 @@ def test_two_iteration_training_writes_and_resumes(low_ckpt, tmp_path):
     assert torch.allclose(std, torch.tensor([0.3, 0.2]), atol=0.03), std
 
 
+def test_widened_checkpoint_acts_as_before_and_resumes_with_the_gate_distance(low_ckpt, tmp_path):
+    from consjump.envs.gate_env import recorded_gate_distance_obs
+    from consjump.training import widen
+
+    cfg = small_cfg()
+    cfg.record_inner_trace = False
+    run = train_high(str(low_ckpt), cfg, tiny_runner_cfg(), 1, log_root=str(tmp_path), run_name="spec")
+    wide = tmp_path / "wide.pt"
+    assert widen.main([os.path.join(run, "model_0.pt"), str(wide)]) == 0
+    ckpt = torch.load(wide, weights_only=True)
+    assert ckpt["actor_state_dict"]["mlp.0.weight"].shape == (512, ge.policy_dim(True)) == (512, 39)
+    assert ckpt["critic_state_dict"]["mlp.0.weight"].shape == (512, ge.critic_dim(True)) == (512, 42)
+    # the new input has no say yet: same actions for any distance, as the original on SPEC's o_H
+    obs = torch.randn(5, ge.POLICY_DIM)
+    before = load_high_level_policy(os.path.join(run, "model_0.pt"))(obs)
+    after = load_high_level_policy(wide, gate_distance_obs=True)
+    for distance in (0.0, 3.0, 6.0):
+        with_distance = torch.cat([obs, torch.full((5, 1), distance)], 1)
+        torch.testing.assert_close(after(with_distance), before, rtol=1e-5, atol=1e-6)
+    # and it resumes into an env that appends the distance; the run records it, which eval and demo read
+    cfg.gate_distance_obs = True
+    run2 = train_high(str(low_ckpt), cfg, tiny_runner_cfg(), 1, log_root=str(tmp_path), run_name="wide",
+                      resume_from=str(wide))
+    assert torch.load(os.path.join(run2, "model_1.pt"), weights_only=True)["iter"] == 1
+    assert recorded_gate_distance_obs(os.path.join(run2, "model_1.pt"))
+    assert not recorded_gate_distance_obs(os.path.join(run, "model_0.pt"))
+    with pytest.raises(ValueError, match="'actor' observation size mismatch: checkpoint has 39"):
+        widen.main([str(wide), str(tmp_path / "twice.pt")])
+
+
 def test_cli_train_high_with_missing_low_checkpoint(tmp_path):
     args = _parser().parse_args(["train-high", "--low", str(tmp_path / "missing.pt"), "--log-root", str(tmp_path)])
     with pytest.raises(FileNotFoundError, match="missing.pt"):

@@ -35,16 +35,17 @@ def rng():
     return np.random.default_rng(0)
 
 
-def test_high_level_observation_matches_numpy(rng):
+@pytest.mark.parametrize("gate_distance_obs", [False, True])
+def test_high_level_observation_matches_numpy(rng, gate_distance_obs):
     n = 32
     q, qd = random_states(rng, n)
     gate = random_gates(rng, n)
     last = rng.normal(size=(n, 2)).astype(np.float32)
-    pol = wp.zeros((n, ge.POLICY_DIM), dtype=float, device=DEV)
-    cri = wp.zeros((n, ge.CRITIC_DIM), dtype=float, device=DEV)
+    pol = wp.zeros((n, ge.policy_dim(gate_distance_obs)), dtype=float, device=DEV)
+    cri = wp.zeros((n, ge.critic_dim(gate_distance_obs)), dtype=float, device=DEV)
     wp.launch(ge.high_level_observations, n, [arr(q.ravel()), arr(qd.ravel()),
                                               arr(aliengo.NOMINAL_Q.astype(np.float32)), arr(gate), arr(last),
-                                              pol, cri], device=DEV)
+                                              int(gate_distance_obs), pol, cri], device=DEV)
     quat = q[:, 3:7]
     rel = gate[:, :3] - q[:, :3]
     d = rel / np.linalg.norm(rel, axis=1, keepdims=True)
@@ -52,6 +53,8 @@ def test_high_level_observation_matches_numpy(rng):
         rotate_inv(quat, qd[:, 3:6]), rotate_inv(quat, np.tile([0.0, 0.0, -1.0], (n, 1))), q[:, 7:] - aliengo.NOMINAL_Q,
         qd[:, 6:], yaw_angle(d, qd[:, :3])[:, None], d, last, gate[:, 3:5]], 1)
     assert ref.shape[1] == ge.POLICY_DIM == 38
+    if gate_distance_obs:  # SPEC's 38 values, then the distance to the gate centre
+        ref = np.concatenate([ref, np.linalg.norm(rel, axis=1, keepdims=True)], 1)
     np.testing.assert_allclose(pol.numpy(), ref, rtol=1e-4, atol=1e-4)
     np.testing.assert_allclose(cri.numpy(), np.concatenate([ref, qd[:, :3]], 1), rtol=1e-4, atol=1e-4)
 
@@ -71,7 +74,7 @@ def test_staged_pose_facing_the_gate():
     cri = wp.zeros((3, ge.CRITIC_DIM), dtype=float, device=DEV)
     wp.launch(ge.high_level_observations, 3, [arr(q.ravel()), arr(qd.ravel()),
                                               arr(aliengo.NOMINAL_Q.astype(np.float32)), arr(gate),
-                                              arr(np.zeros((3, 2), np.float32)), pol, cri], device=DEV)
+                                              arr(np.zeros((3, 2), np.float32)), 0, pol, cri], device=DEV)
     o = pol.numpy()
     np.testing.assert_allclose(o[:, 3:6], [[0, 0, -1]] * 3, atol=1e-6)
     np.testing.assert_allclose(o[:, 6:18], 0.0, atol=1e-6)

@@ -5,6 +5,7 @@ actor tracks it for exactly `decimation` (5) low-level steps; events, rewards, e
 from __future__ import annotations
 
 import copy
+import json
 import math
 import os
 from collections.abc import Callable
@@ -62,6 +63,10 @@ class GateEnvConfig:
     rewards: GateRewardConfig = field(default_factory=GateRewardConfig)
     episode: GateEpisodeConfig = field(default_factory=GateEpisodeConfig)
     decimation: int = 5  # low-level steps per high-level step (10 Hz over 50 Hz)
+    # Our extension, off by default (SPEC eq. 8): append the distance to the gate centre to o_H. The paper's text
+    # calls the gate's relative position an input, its eq. 8 holds only the direction d_BG, and without the distance
+    # the take-off point is a guess (TRAINING.md, session 10). Widen a checkpoint for it with consjump.training.widen.
+    gate_distance_obs: bool = False
     record_inner_trace: bool = False  # keep per-low-level-step traces of the last step (evaluation plots)
 
     def validate(self) -> None:
@@ -89,9 +94,22 @@ class GateEnvConfig:
 
 
 # -- policies at the boundary ----------------------------------------------------------------------------------
-def load_high_level_policy(path: str | os.PathLike, device: str | torch.device = "cpu"):
-    """A trained gate policy: o_H (N, 38) -> (v_x_cmd, w_z_cmd) (N, 2)."""
-    return load_policy(path, ge.POLICY_DIM, ge.NUM_ACTIONS, "high-level", device)
+def load_high_level_policy(path: str | os.PathLike, device: str | torch.device = "cpu",
+                           gate_distance_obs: bool = False):
+    """A trained gate policy: o_H (N, 38, or 39 with the gate distance) -> (v_x_cmd, w_z_cmd) (N, 2)."""
+    return load_policy(path, ge.policy_dim(gate_distance_obs), ge.NUM_ACTIONS, "high-level", device)
+
+
+def recorded_gate_distance_obs(checkpoint: str | os.PathLike) -> bool:
+    """Whether a gate policy was trained with the gate distance in o_H, as the run config beside it records; False
+    where none is recorded (SPEC's o_H; a TorchScript file alone, whose input size then tells)."""
+    from consjump.training.runs import config_beside
+
+    path = config_beside(checkpoint)
+    if path is None:
+        return False
+    with open(path) as f:
+        return bool(json.load(f).get("env", {}).get("gate_distance_obs", False))
 
 
 # -- the env ----------------------------------------------------------------------------------------------------
@@ -106,7 +124,8 @@ class GateSource(Protocol):
 
 
 class GateEnv:
-    """rsl_rl VecEnv: observation groups "policy" (38, o_H) and "critic" (41); actions (v_x_cmd, w_z_cmd)."""
+    """rsl_rl VecEnv: observation groups "policy" (38, o_H; 39 with gate_distance_obs) and "critic" (41; 42);
+    actions (v_x_cmd, w_z_cmd)."""
 
     num_actions = ge.NUM_ACTIONS
     reward_names = ge.REWARD_NAMES
@@ -170,8 +189,8 @@ class GateEnv:
         self.shift_y = wp.zeros(n, **f32)
         self.shift_pending = wp.zeros(n, **f32)
         self.shift_mask = wp.zeros(n, **f32)
-        self.policy_obs = wp.zeros((n, ge.POLICY_DIM), **f32)
-        self.critic_obs = wp.zeros((n, ge.CRITIC_DIM), **f32)
+        self.policy_obs = wp.zeros((n, ge.policy_dim(self.cfg.gate_distance_obs)), **f32)
+        self.critic_obs = wp.zeros((n, ge.critic_dim(self.cfg.gate_distance_obs)), **f32)
 
     def _views(self) -> None:
         t = wp.to_torch
@@ -221,8 +240,8 @@ class GateEnv:
         s = self.sim
         gate = s.gate if self.gate_source is None else self.gate_source.observed_gate(self)
         wp.launch(ge.high_level_observations, self.num_envs, [
-            s.state_0.joint_q, s.state_0.joint_qd, s.nominal_q, gate, self.last_actions, self.policy_obs,
-            self.critic_obs])
+            s.state_0.joint_q, s.state_0.joint_qd, s.nominal_q, gate, self.last_actions,
+            int(self.cfg.gate_distance_obs), self.policy_obs, self.critic_obs])
 
     def reset_with_gates(self, gates: torch.Tensor) -> TensorDict:
         """Restart every world with the given gates (N, 6: centre x, y, z, l_out, l_in, thickness), e.g. for seeded

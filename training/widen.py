@@ -1,0 +1,63 @@
+"""Give a gate-policy checkpoint trained on SPEC's o_H the gate-distance input (GateEnvConfig.gate_distance_obs).
+
+One input column is inserted at ge.GATE_DISTANCE in the actor and the critic: zero first-layer weights (and zero
+Adam moments), normaliser mean 0 and std 1, so the widened policy and value act exactly as before until training
+starts using the new input. Resume it with `consjump train high --checkpoint OUT --set gate_distance_obs=true`.
+
+usage: python -m consjump.training.widen IN OUT
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+
+import torch
+
+from consjump.kernels import gate_events as ge
+from consjump.training.checkpoints import load_checkpoint, save_checkpoint_atomic
+
+NORMALISER_FILL = {"obs_normalizer._mean": 0.0, "obs_normalizer._var": 1.0, "obs_normalizer._std": 1.0}
+
+
+def insert_column(t: torch.Tensor, at: int, value: float) -> torch.Tensor:
+    """t (rows, cols) with a column of `value` inserted before column `at`."""
+    col = torch.full((t.shape[0], 1), value, dtype=t.dtype, device=t.device)
+    return torch.cat([t[:, :at], col, t[:, at:]], dim=1)
+
+
+def widen_gate_checkpoint(ckpt: dict) -> dict:
+    """A copy of an rsl_rl gate-policy checkpoint (actor input 38, critic 41) with the gate-distance column."""
+    out = copy.deepcopy(ckpt)
+    first_layers = []
+    for key in ("actor_state_dict", "critic_state_dict"):
+        sd = out[key]
+        first_layers.append(tuple(sd["mlp.0.weight"].shape))
+        sd["mlp.0.weight"] = insert_column(sd["mlp.0.weight"], ge.GATE_DISTANCE, 0.0)
+        for name, fill in NORMALISER_FILL.items():
+            sd[name] = insert_column(sd[name], ge.GATE_DISTANCE, fill)
+    widened = 0
+    for state in out.get("optimizer_state_dict", {}).get("state", {}).values():
+        moments = [m for m in ("exp_avg", "exp_avg_sq") if m in state]
+        if moments and tuple(state[moments[0]].shape) in first_layers:
+            for m in moments:
+                state[m] = insert_column(state[m], ge.GATE_DISTANCE, 0.0)
+            widened += 1
+    if "optimizer_state_dict" in out and widened != 2:
+        raise ValueError(f"expected the Adam moments of 2 first-layer weights {first_layers}, found {widened}")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("checkpoint", help="gate-policy model_<it>.pt trained without the gate distance")
+    p.add_argument("out", help="where to write the widened checkpoint")
+    args = p.parse_args(argv)
+    ckpt = load_checkpoint(args.checkpoint, {"actor": ge.POLICY_DIM, "critic": ge.CRITIC_DIM}, map_location="cpu")
+    save_checkpoint_atomic(widen_gate_checkpoint(ckpt), args.out)
+    print(f"widened: {args.out} (actor {ge.policy_dim(True)}, critic {ge.critic_dim(True)} inputs)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
