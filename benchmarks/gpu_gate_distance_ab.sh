@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Does the gate policy use the gate distance? Two resumable gate-policy chunks side by side on one device GPU, both
+# over the same frozen low level: arm "spec" continues HIGH (SPEC's o_H), arm "dist" continues HIGH widened with
+# the gate-distance input (consjump.training.widen; --set gate_distance_obs=true). Each is gpu_train_chunk.sh with
+# its own KEEP folder, so later calls resume each arm from its own newest checkpoint (TRAINING.md, session 10).
+#   HIGH       gate policy both arms start from (default checkpoints/high/policy.pt); used while an arm has nothing kept
+#   LOW        frozen low level (default checkpoints/low/policy.pt)
+#   NUM_ENVS   worlds per arm (default 4096);  BUDGET_S  seconds per chunk;  EXTRA  more `train high` arguments
+# Results: both arms' gpu_train_chunk.sh outputs, packed into $OUT/results.tgz.
+# usage: BUDGET_S=540 [EXTRA="--reset-action-std 0.25"] bash benchmarks/gpu_gate_distance_ab.sh   (run from /tmp)
+set -uo pipefail
+OUT=${OUT:?set OUT}
+HERE=$(cd "$(dirname "$0")" && pwd)
+REPO=$(dirname "$HERE")
+HIGH=${HIGH:-$REPO/checkpoints/high/policy.pt}
+LOW=${LOW:-$REPO/checkpoints/low/policy.pt}
+STAGE=$(mktemp -d)
+kept() { ls "$1"/high/*/model_*.pt >/dev/null 2>&1; }
+WIDE=/tmp/keep_dist_start.pt
+kept /tmp/keep_dist || [ -f "$WIDE" ] || python3 -m consjump.training.widen "$HIGH" "$WIDE" || exit 2
+spec_resume=$(kept /tmp/keep_spec || echo "$HIGH")
+dist_resume=$(kept /tmp/keep_dist || echo "$WIDE")
+OUT=$STAGE/spec KEEP=/tmp/keep_spec TASK=high RESUME=$spec_resume ARGS="--low $LOW ${EXTRA:-}" \
+  bash "$HERE/gpu_train_chunk.sh" > "$STAGE/summary_spec.txt" 2>&1 &
+spec_pid=$!
+OUT=$STAGE/dist KEEP=/tmp/keep_dist TASK=high RESUME=$dist_resume ARGS="--low $LOW --set gate_distance_obs=true ${EXTRA:-}" \
+  bash "$HERE/gpu_train_chunk.sh" > "$STAGE/summary_dist.txt" 2>&1
+dist_status=$?
+wait "$spec_pid"; spec_status=$?
+for arm in spec dist; do echo "== $arm"; tail -8 "$STAGE/summary_$arm.txt"; done
+tar czf "$OUT/results.tgz" -C "$STAGE" . && du -h "$OUT/results.tgz"
+echo "spec exit $spec_status, dist exit $dist_status"
+[ "$spec_status" -eq 0 ] && [ "$dist_status" -eq 0 ]
