@@ -19,7 +19,7 @@ import numpy as np
 import torch
 import warp as wp
 
-from consjump.envs.gate_env import GateEnv, GateEnvConfig, load_high_level_policy, recorded_gate_distance_obs
+from consjump.envs.gate_env import GateEnv, gate_env_config, load_high_level_policy
 from consjump.evaluation.gate_suites import STAT_NAMES, build_suite, first_episodes
 from consjump.gate_cli import resolve_low_checkpoint
 from consjump.kernels import contacts as ck
@@ -97,9 +97,7 @@ def main() -> None:
     if args.episodes != args.num_envs:
         raise SystemExit("--episodes must equal --num-envs: the tally follows one batch of first episodes")
 
-    cfg = GateEnvConfig()
-    cfg.low.sim.num_envs, cfg.low.sim.device, cfg.low.sim.seed = args.num_envs, "cpu", args.seed
-    cfg.gate_distance_obs = recorded_gate_distance_obs(args.checkpoint)
+    cfg = gate_env_config(args.num_envs, "cpu", args.seed, args.checkpoint)
     high = load_high_level_policy(args.checkpoint, device="cpu", gate_distance_obs=cfg.gate_distance_obs)
     low_path = resolve_low_checkpoint(args.checkpoint, args.low)
     env = GateEnv(cfg, load_low_level_policy(low_path, device="cpu"))

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import torch
 
-from consjump.envs.gate_env import GateEnv, GateEnvConfig, load_high_level_policy, recorded_gate_distance_obs
+from consjump.envs.gate_env import GateEnv, gate_env_config, load_high_level_policy
 from consjump.evaluation.gate_suites import build_suite, first_episodes
 from consjump.kernels import gate_events as ge
 from consjump.policy import load_low_level_policy, torch_device
@@ -51,9 +51,7 @@ def run_demo_episodes(low: str | Path, high: str | Path, gates: int = 4, device:
     """One episode per gate, all in parallel; returns per-gate rows and writes the rollout to `out`."""
     if gates <= 0:
         raise ValueError(f"--gates must be positive, got {gates}")
-    cfg = GateEnvConfig()
-    cfg.low.sim.num_envs, cfg.low.sim.device, cfg.low.sim.seed = gates, device, seed
-    cfg.gate_distance_obs = recorded_gate_distance_obs(high)
+    cfg = gate_env_config(gates, device, seed, high)
     env = GateEnv(cfg, load_low_level_policy(low, device=torch_device(device)))
     policy = load_high_level_policy(high, device=env.device, gate_distance_obs=cfg.gate_distance_obs)
     spec = build_suite("random", cfg.low.gate, gates, seed)

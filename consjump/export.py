@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import json
 import os
 from pathlib import Path
 
@@ -91,11 +90,10 @@ def _training_config(checkpoint: Path) -> tuple[LowLevelEnvConfig, str]:
     from consjump.training.runs import config_beside
 
     cfg = LowLevelEnvConfig()
-    run_config = config_beside(checkpoint)
+    run_config, training = config_beside(checkpoint)
     if run_config is None:
         return cfg, "defaults (no config.json or training_config.json beside the checkpoint)"
-    with open(run_config) as f:
-        env = json.load(f).get("env", {})
+    env = training.get("env", {})
     for section in ("sim", "actuator", "commands", "randomization"):
         for key, value in env.get(section, {}).items():
             target = getattr(cfg, section)

@@ -13,14 +13,9 @@ from consjump.config import apply_overrides
 
 def _env_cfg(args, num_envs: int, policy_checkpoint: str | None = None):
     """The gate env of a job; evaluating a policy, its o_H takes the gate distance if its training's did."""
-    from consjump.envs.gate_env import GateEnvConfig, recorded_gate_distance_obs
+    from consjump.envs.gate_env import gate_env_config
 
-    cfg = GateEnvConfig()
-    cfg.low.sim.num_envs, cfg.low.sim.device, cfg.low.sim.seed = num_envs, args.device, args.seed
-    if policy_checkpoint is not None:
-        cfg.gate_distance_obs = recorded_gate_distance_obs(policy_checkpoint)
-    apply_overrides(cfg, args.set)
-    return cfg
+    return apply_overrides(gate_env_config(num_envs, args.device, args.seed, policy_checkpoint), args.set)
 
 
 _SET_HELP = (
@@ -89,18 +84,13 @@ def resolve_low_checkpoint(checkpoint: str, low: str | None) -> str:
     run's config.json or a shipped policy's training_config.json beside CHECKPOINT; else the shipped low level.
     A relative recorded path is relative to that file's folder, so a shipped gate policy carries its frozen low
     level beside it: a gate policy is only as good as the low level it was trained over."""
-    import json
-
     from consjump.demo import DEFAULT_LOW
     from consjump.training.runs import config_beside
 
     if low is not None:
         return low
-    config = config_beside(checkpoint)
-    if config is None:
-        return str(DEFAULT_LOW)
-    with open(config) as f:
-        recorded = json.load(f).get("low_checkpoint")
+    config, training = config_beside(checkpoint)
+    recorded = training.get("low_checkpoint")
     if not recorded:
         return str(DEFAULT_LOW)
     path = os.path.join(os.path.dirname(config), recorded)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import datetime
 import glob
+import json
 import os
 import re
 import subprocess
@@ -74,15 +75,17 @@ def start_run_dir(root: str, name: str, config: dict) -> str | None:
 RUN_CONFIG_NAMES = ("config.json", "training_config.json")  # a run folder's; a shipped policy's (checkpoints/*/)
 
 
-def config_beside(checkpoint: str | os.PathLike) -> str | None:
+def config_beside(checkpoint: str | os.PathLike) -> tuple[str | None, dict]:
     """The training config recorded beside a checkpoint (a run folder's config.json, else the training_config.json a
-    shipped policy keeps beside it), or None: what exports and the gate tools read the training settings from."""
+    shipped policy keeps beside it) as (path, parsed), or (None, {}): what exports and the gate tools read the
+    training settings from."""
     folder = os.path.dirname(os.path.abspath(checkpoint))
     for name in RUN_CONFIG_NAMES:
         path = os.path.join(folder, name)
         if os.path.isfile(path):
-            return path
-    return None
+            with open(path) as f:
+                return path, json.load(f)
+    return None, {}
 
 
 def _models(run: str) -> list[tuple[int, str]]:

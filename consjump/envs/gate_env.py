@@ -5,7 +5,6 @@ actor tracks it for exactly `decimation` (5) low-level steps; events, rewards, e
 from __future__ import annotations
 
 import copy
-import json
 import math
 import os
 from collections.abc import Callable
@@ -100,16 +99,24 @@ def load_high_level_policy(path: str | os.PathLike, device: str | torch.device =
     return load_policy(path, ge.policy_dim(gate_distance_obs), ge.NUM_ACTIONS, "high-level", device)
 
 
+def gate_env_config(num_envs: int, device: str, seed: int,
+                    policy_checkpoint: str | os.PathLike | None = None) -> GateEnvConfig:
+    """The default gate env with num_envs worlds; given the gate policy that will run in it, its o_H takes the gate
+    distance if that policy's training's did."""
+    cfg = GateEnvConfig()
+    cfg.low.sim.num_envs, cfg.low.sim.device, cfg.low.sim.seed = num_envs, device, seed
+    if policy_checkpoint is not None:
+        cfg.gate_distance_obs = recorded_gate_distance_obs(policy_checkpoint)
+    return cfg
+
+
 def recorded_gate_distance_obs(checkpoint: str | os.PathLike) -> bool:
     """Whether a gate policy was trained with the gate distance in o_H, as the run config beside it records; False
     where none is recorded (SPEC's o_H; a TorchScript file alone, whose input size then tells)."""
     from consjump.training.runs import config_beside
 
-    path = config_beside(checkpoint)
-    if path is None:
-        return False
-    with open(path) as f:
-        return bool(json.load(f).get("env", {}).get("gate_distance_obs", False))
+    _, recorded = config_beside(checkpoint)
+    return bool(recorded.get("env", {}).get("gate_distance_obs", False))
 
 
 # -- the env ----------------------------------------------------------------------------------------------------
