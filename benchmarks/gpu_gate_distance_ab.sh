@@ -20,14 +20,14 @@ WIDE=/tmp/keep_dist_start.pt
 kept /tmp/keep_dist || [ -f "$WIDE" ] || python3 -m consjump.training.widen "$HIGH" "$WIDE" || exit 2
 spec_resume=$(kept /tmp/keep_spec || echo "$HIGH")
 dist_resume=$(kept /tmp/keep_dist || echo "$WIDE")
-OUT=$STAGE/spec KEEP=/tmp/keep_spec TASK=high RESUME=$spec_resume ARGS="--low $LOW ${EXTRA:-}" \
-  bash "$HERE/gpu_train_chunk.sh" > "$STAGE/summary_spec.txt" 2>&1 &
-spec_pid=$!
-OUT=$STAGE/dist KEEP=/tmp/keep_dist TASK=high RESUME=$dist_resume ARGS="--low $LOW --set gate_distance_obs=true ${EXTRA:-}" \
-  bash "$HERE/gpu_train_chunk.sh" > "$STAGE/summary_dist.txt" 2>&1
-dist_status=$?
-wait "$spec_pid"; spec_status=$?
-for arm in spec dist; do echo "== $arm"; tail -8 "$STAGE/summary_$arm.txt"; done
-tar czf "$OUT/results.tgz" -C "$STAGE" . && du -h "$OUT/results.tgz"
-echo "spec exit $spec_status, dist exit $dist_status"
-[ "$spec_status" -eq 0 ] && [ "$dist_status" -eq 0 ]
+# shellcheck source=side_by_side.sh
+source "$HERE/side_by_side.sh"
+chunk_spec() {
+  OUT=$STAGE/spec KEEP=/tmp/keep_spec TASK=high RESUME=$spec_resume ARGS="--low $LOW ${EXTRA:-}" \
+    bash "$HERE/gpu_train_chunk.sh"
+}
+chunk_dist() {
+  OUT=$STAGE/dist KEEP=/tmp/keep_dist TASK=high RESUME=$dist_resume \
+    ARGS="--low $LOW --set gate_distance_obs=true ${EXTRA:-}" bash "$HERE/gpu_train_chunk.sh"
+}
+side_by_side spec dist

@@ -14,14 +14,14 @@ set -uo pipefail
 OUT=${OUT:?set OUT}
 HERE=$(cd "$(dirname "$0")" && pwd)
 STAGE=$(mktemp -d)
-OUT=$STAGE TASK=low NUM_ENVS=${LOW_ENVS:-4096} RESUME=${LOW_RESUME:-} ARGS="${LOW_EXTRA:-}" bash "$HERE/gpu_train_chunk.sh" > "$STAGE/summary_low.txt" 2>&1 &
-low_pid=$!
-HIGH_ARGS="${HIGH_LOW:+--low $HIGH_LOW} ${HIGH_EXTRA:-}"
-OUT=$STAGE TASK=high NUM_ENVS=${HIGH_ENVS:-4096} RESUME=${HIGH_RESUME:-} ARGS="$HIGH_ARGS" bash "$HERE/gpu_train_chunk.sh" \
-  > "$STAGE/summary_high.txt" 2>&1
-high_status=$?
-wait "$low_pid"; low_status=$?
-for t in low high; do echo "== $t"; tail -12 "$STAGE/summary_$t.txt"; done
-tar czf "$OUT/results.tgz" -C "$STAGE" . && du -h "$OUT/results.tgz"
-echo "low exit $low_status, high exit $high_status"
-[ "$low_status" -eq 0 ] && [ "$high_status" -eq 0 ]
+# shellcheck source=side_by_side.sh
+source "$HERE/side_by_side.sh"
+chunk_low() {
+  OUT=$STAGE TASK=low NUM_ENVS=${LOW_ENVS:-4096} RESUME=${LOW_RESUME:-} ARGS="${LOW_EXTRA:-}" \
+    bash "$HERE/gpu_train_chunk.sh"
+}
+chunk_high() {
+  OUT=$STAGE TASK=high NUM_ENVS=${HIGH_ENVS:-4096} RESUME=${HIGH_RESUME:-} \
+    ARGS="${HIGH_LOW:+--low $HIGH_LOW} ${HIGH_EXTRA:-}" bash "$HERE/gpu_train_chunk.sh"
+}
+side_by_side low high
