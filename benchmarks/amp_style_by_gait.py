@@ -23,15 +23,14 @@ from consjump.motions.library import MotionLibrary
 from consjump.policy import load_low_level_policy
 from consjump.training.amp.amp_ppo import AMPConfig
 from consjump.training.amp.discriminator import Discriminator, style_reward_from_scores
+from consjump.training.checkpoints import load_checkpoint
 
 SPEEDS = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.6, 2.0, 2.4)
 
 
 def load_discriminator(path: str) -> Discriminator:
     """The checkpoint's discriminator (its normaliser inside), with the default AMP network shape."""
-    ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    if "amp_discriminator_state_dict" not in ckpt:
-        raise ValueError(f"{path}: no amp_discriminator_state_dict (not a `consjump train low` checkpoint)")
+    ckpt = load_checkpoint(path, {"amp": amp_state.DIM}, map_location="cpu")  # names a missing discriminator
     cfg = AMPConfig()
     d = Discriminator(amp_state.DIM, cfg.hidden_dims, cfg.activation)
     d.load_state_dict(ckpt["amp_discriminator_state_dict"])
