@@ -6,7 +6,10 @@
 #   HIGH       gate policy both arms start from (default checkpoints/high/policy.pt); used while an arm has nothing kept
 #   LOW        frozen low level (default checkpoints/low/policy.pt)
 #   NUM_ENVS   worlds per arm (default 4096);  BUDGET_S  seconds per chunk;  EXTRA  more `train high` arguments
-# Results: both arms' gpu_train_chunk.sh outputs, packed into $OUT/results.tgz.
+#   LOW_EXTRA  if set, a third arm "low" continues the low level alongside with these `train low` arguments
+#              (LOW_ENVS worlds, default 8192; KEEP /tmp/keep_low, from LOW until it has kept a checkpoint); the gate
+#              arms stay over LOW
+# Results: each arm's gpu_train_chunk.sh outputs, packed into $OUT/results_<arm>.tgz.
 # usage: BUDGET_S=540 [EXTRA="--reset-action-std 0.25"] bash benchmarks/gpu_gate_distance_ab.sh   (run from /tmp)
 set -uo pipefail
 OUT=${OUT:?set OUT}
@@ -15,7 +18,7 @@ REPO=$(dirname "$HERE")
 HIGH=${HIGH:-$REPO/checkpoints/high/policy.pt}
 LOW=${LOW:-$REPO/checkpoints/low/policy.pt}
 STAGE=$(mktemp -d)
-kept() { ls "$1"/high/*/model_*.pt >/dev/null 2>&1; }
+kept() { ls "$1"/"${2:-high}"/*/model_*.pt >/dev/null 2>&1; }
 WIDE=/tmp/keep_dist_start.pt
 kept /tmp/keep_dist || [ -f "$WIDE" ] || python3 -m consjump.training.widen "$HIGH" "$WIDE" || exit 2
 spec_resume=$(kept /tmp/keep_spec || echo "$HIGH")
@@ -30,4 +33,13 @@ chunk_dist() {
   OUT=$STAGE/dist KEEP=/tmp/keep_dist TASK=high RESUME=$dist_resume \
     ARGS="--low $LOW --set gate_distance_obs=true ${EXTRA:-}" bash "$HERE/gpu_train_chunk.sh"
 }
-side_by_side spec dist
+arms=(spec dist)
+if [ -n "${LOW_EXTRA:-}" ]; then
+  low_resume=$(kept /tmp/keep_low low || echo "$LOW")
+  chunk_low() {
+    OUT=$STAGE/low KEEP=/tmp/keep_low TASK=low NUM_ENVS=${LOW_ENVS:-8192} RESUME=$low_resume ARGS="$LOW_EXTRA" \
+      bash "$HERE/gpu_train_chunk.sh"
+  }
+  arms+=(low)
+fi
+side_by_side "${arms[@]}"

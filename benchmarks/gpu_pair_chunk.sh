@@ -8,7 +8,7 @@
 #   HIGH_EXTRA                more `train high` arguments, e.g. "--reset-action-std 0.25" on the first chunk only
 #   LOW_ENVS / HIGH_ENVS      worlds of each (default 4096 each)
 #   BUDGET_S                  seconds for each chunk (both start together)
-# Results: everything gpu_train_chunk.sh copies to $OUT, packed into $OUT/results.tgz (one file: $OUT takes few).
+# Results: everything gpu_train_chunk.sh copies to $OUT, packed into $OUT/results_<arm>.tgz (side_by_side.sh).
 # usage: BUDGET_S=420 [LOW_RESUME=...] [LOW_EXTRA=...] [HIGH_RESUME=...] [HIGH_LOW=...] [HIGH_EXTRA=...] bash benchmarks/gpu_pair_chunk.sh
 set -uo pipefail
 OUT=${OUT:?set OUT}
@@ -17,11 +17,11 @@ STAGE=$(mktemp -d)
 # shellcheck source=side_by_side.sh
 source "$HERE/side_by_side.sh"
 chunk_low() {
-  OUT=$STAGE TASK=low NUM_ENVS=${LOW_ENVS:-4096} RESUME=${LOW_RESUME:-} ARGS="${LOW_EXTRA:-}" \
+  OUT=$STAGE/low TASK=low NUM_ENVS=${LOW_ENVS:-4096} RESUME=${LOW_RESUME:-} ARGS="${LOW_EXTRA:-}" \
     bash "$HERE/gpu_train_chunk.sh"
 }
 chunk_high() {
-  OUT=$STAGE TASK=high NUM_ENVS=${HIGH_ENVS:-4096} RESUME=${HIGH_RESUME:-} \
+  OUT=$STAGE/high TASK=high NUM_ENVS=${HIGH_ENVS:-4096} RESUME=${HIGH_RESUME:-} \
     ARGS="${HIGH_LOW:+--low $HIGH_LOW} ${HIGH_EXTRA:-}" bash "$HERE/gpu_train_chunk.sh"
 }
 side_by_side low high
