@@ -359,13 +359,15 @@ def test_outcomes_binned_by_lower_bar_height():
 
 
 def test_passes_in_flight_count_only_crossings_with_a_take_off():
-    from consjump.evaluation.gate_suites import summarise
+    from consjump.evaluation.gate_suites import approach_bin_names, summarise
 
     def row(passed, take_off, success):
         return {"gate": [3.0, 0.0, 0.55, 0.8, 0.6, 0.05], "passed": passed, "take_off_distance": take_off,
                 "success": success, "fell": float(passed and not success), "missed": float(not passed),
                 "timeout": 0.0, "collisions": 0.0, "contact_time": 0.0, "airborne_time": 0.3, "peak_speed": 2.0,
-                "min_clearance": 0.01}
+                "min_clearance": 0.01, "v_x_cmd_by_distance": empty, "speed_by_distance": empty}
+
+    empty = dict.fromkeys(approach_bin_names())
 
     # in flight and landed; in flight and fell; passed with a foot down (NaN in memory, null from JSON); missed
     rows = [row(1.0, 0.4, True), row(1.0, 0.2, False), row(1.0, float("nan"), True), row(1.0, None, True),
@@ -373,6 +375,49 @@ def test_passes_in_flight_count_only_crossings_with_a_take_off():
     s = summarise(rows)
     assert (s["passes"], s["passes_in_flight"], s["successes_in_flight"]) == (4, 2, 1)
     assert s["mean_take_off_distance"] == pytest.approx(0.3)
+
+
+def test_approach_profile_bins_the_approach_of_the_first_episode():
+    """Staged 50 Hz states of 3 worlds over two high-level steps of 2 inner steps each, against hand-binned means:
+    world 0 walks in from 3.2 m, world 1 is beside the gate (distance from the centre, not along x) and then
+    passes the plane, world 2's episode ends at its first state (later states, of a new episode, are left out)."""
+    from types import SimpleNamespace
+
+    from consjump.evaluation.gate_suites import ApproachProfile, approach_bin_names, approach_summary
+
+    gate = torch.tensor([[4.0, 0.0], [1.0, 0.8], [2.0, 0.0]])
+    base_x = [[0.8, 0.3, 1.6], [1.0, 0.9, 1.7], [1.3, 1.05, 1.8], [1.6, 1.2, 1.9]]
+    command = [[1.0, 2.0, 0.5], [1.2, 2.0, 0.5], [1.4, 2.2, 0.5], [1.6, 2.2, 0.5]]
+    ended = [[0, 0, 1], [0, 0, 0], [0, 0, 0], [0, 0, 0]]
+
+    def state(k):
+        pos = torch.zeros(3, 3)
+        pos[:, 0] = torch.tensor(base_x[k])
+        vel = torch.zeros(3, 3)
+        vel[:, 0], vel[:, 1] = 0.5 * torch.tensor(command[k]), 0.1
+        gates = torch.zeros(3, 6)
+        gates[:, :2] = gate
+        return {"gate": gates, "base_pos": pos, "base_vel": vel, "ended": torch.tensor(ended[k], dtype=torch.float),
+                "command": torch.stack([torch.tensor(command[k]), torch.zeros(3)], 1)}
+
+    profile = ApproachProfile(3)
+    for step in range(2):
+        states = [state(2 * step), state(2 * step + 1)]
+        profile.add(SimpleNamespace(inner_trace={key: torch.stack([st[key] for st in states]) for key in states[0]}))
+    rows = profile.rows(3)
+    names = approach_bin_names()
+    assert names == ["0-0.5 m", "0.5-1 m", "1-2 m", "2-3 m", ">=3 m"]
+    speed = lambda cmd: float(np.hypot(0.5 * cmd, 0.1))  # noqa: E731
+    # world 0: distances 3.2, 3.0 (>= 3 m), 2.7, 2.4 (2-3 m)
+    assert rows[0]["v_x_cmd_by_distance"] == pytest.approx({**dict.fromkeys(names), ">=3 m": 1.1, "2-3 m": 1.5})
+    assert rows[0]["speed_by_distance"][">=3 m"] == pytest.approx((speed(1.0) + speed(1.2)) / 2)
+    # world 1: distances hypot(0.7, 0.8) = 1.06 (1-2 m), hypot(0.1, 0.8) = 0.81 (0.5-1 m), then beyond the plane
+    assert rows[1]["v_x_cmd_by_distance"] == pytest.approx({**dict.fromkeys(names), "1-2 m": 2.0, "0.5-1 m": 2.0})
+    assert rows[2]["v_x_cmd_by_distance"] == pytest.approx({**dict.fromkeys(names), "0-0.5 m": 0.5})
+    summary = approach_summary(rows)
+    assert summary["0.5-1 m"] == {"episodes": 1, "v_x_cmd": pytest.approx(2.0), "speed": pytest.approx(speed(2.0))}
+    assert summary["1-2 m"]["episodes"] == 1 and summary["0-0.5 m"]["v_x_cmd"] == pytest.approx(0.5)
+    assert summary["2-3 m"]["v_x_cmd"] == pytest.approx(1.5)
 
 
 def test_evaluate_writes_report_and_plots(spy_env, tmp_path):
@@ -385,6 +430,7 @@ def test_evaluate_writes_report_and_plots(spy_env, tmp_path):
     saved = json.load(open(tmp_path / "report.json"))
     assert saved["suites"]["random"]["episodes"] == 2
     assert sum(b["episodes"] for b in saved["suites"]["random"]["by_lower_bar"]) == 2
+    assert 1 <= saved["suites"]["random"]["approach"][">=3 m"]["episodes"] <= 2  # gates 1.2 .. 6 m ahead
     for row in saved["episodes"]:
         assert set(row) >= {"success", "collisions", "contact_time", "take_off_distance", "airborne_time",
                             "peak_speed", "min_clearance"}

@@ -11,7 +11,6 @@ Each episode runs once from a fresh reset; its statistics come from GateEnv's ev
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -125,19 +124,82 @@ def run_suite(env: GateEnv, policy, spec: SuiteSpec) -> tuple[list[dict], list[d
                            torch.from_numpy(spec.shift_y[idx]).to(env.device))
         want = max(0, min(TRACE_EPISODES - len(traces), count))
         samples: list[dict] = []
-        keep_trace = functools.partial(_keep_inner_trace, env, want, samples) if want else None
-        stats, finished = first_episodes(env, policy, obs, keep_trace)
+        approach = ApproachProfile(n)
+
+        def after_step():
+            approach.add(env)
+            if want:
+                _keep_inner_trace(env, want, samples)
+
+        stats, finished = first_episodes(env, policy, obs, after_step)
         if not bool(finished.all()):
             raise RuntimeError("an episode outlived the env's episode length: the time-out event did not fire")
-        for i in range(count):
+        for i, profile in enumerate(approach.rows(count)):
             row = {"suite": spec.name, "episode": start + i, "gate": spec.gates[start + i].tolist(),
                    "shift_y": float(spec.shift_y[start + i])}
             row.update({name: float(stats[i, j]) for j, name in enumerate(STAT_NAMES)})
             row["success"] = bool(row["passed"] == 1.0 and row["fell"] == 0.0)
-            rows.append(row)
+            rows.append({**row, **profile})
         if want:
             traces.extend(_split_traces(samples, want, env.low_dt, start, spec))
     return rows, traces
+
+
+APPROACH_EDGES_M = (0.5, 1.0, 2.0, 3.0)  # distance-to-gate bins of the approach profile: < 0.5, 0.5-1, 1-2, 2-3, >= 3 m
+
+
+def approach_bin_names() -> list[str]:
+    edges = ("0", *(f"{e:g}" for e in APPROACH_EDGES_M))
+    return [f"{lo}-{hi} m" for lo, hi in zip(edges[:-1], edges[1:])] + [f">={edges[-1]} m"]
+
+
+class ApproachProfile:
+    """Per world, the commanded v_x and the horizontal base speed summed into bins of the horizontal distance from
+    the base to the gate centre, at every low-level step of the approach (base short of the gate plane) of the
+    world's first episode. The paper's behaviour reads off it: pacing far from the gate, a speed-up near it."""
+
+    def __init__(self, num_envs: int):
+        bins = len(APPROACH_EDGES_M) + 1
+        self.command_sum = np.zeros((num_envs, bins))
+        self.speed_sum = np.zeros((num_envs, bins))
+        self.steps = np.zeros((num_envs, bins))
+        self.over = np.zeros(num_envs, dtype=bool)
+
+    def add(self, env: GateEnv) -> None:
+        """After a high-level step: fold in its low-level states (env.inner_trace, decimation x worlds)."""
+        tr = {k: env.inner_trace[k].cpu().numpy() for k in ("gate", "base_pos", "base_vel", "command", "ended")}
+        worlds = np.arange(self.over.shape[0])
+        for k in range(tr["ended"].shape[0]):
+            ahead = tr["gate"][k, :, :2] - tr["base_pos"][k, :, :2]
+            approaching = (ahead[:, 0] > 0.0) & ~self.over
+            b = np.searchsorted(APPROACH_EDGES_M, np.hypot(ahead[:, 0], ahead[:, 1]), side="right")
+            np.add.at(self.steps, (worlds, b), approaching)
+            np.add.at(self.command_sum, (worlds, b), approaching * tr["command"][k, :, 0])
+            np.add.at(self.speed_sum, (worlds, b), approaching * np.hypot(*tr["base_vel"][k, :, :2].T))
+            self.over |= tr["ended"][k] > 0
+
+    def rows(self, count: int) -> list[dict]:
+        """Per world (the first `count`): the approach means per bin, None where the world had no step there."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            command, speed = self.command_sum / self.steps, self.speed_sum / self.steps
+        names = approach_bin_names()
+        return [{"v_x_cmd_by_distance": dict(zip(names, map(_finite_or_none, command[i]))),
+                 "speed_by_distance": dict(zip(names, map(_finite_or_none, speed[i])))} for i in range(count)]
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def approach_summary(rows: list[dict]) -> dict:
+    """Per distance bin: the mean over episodes of each episode's mean commanded v_x and base speed there."""
+    out = {}
+    for name in approach_bin_names():
+        cmd = [r["v_x_cmd_by_distance"][name] for r in rows if r["v_x_cmd_by_distance"][name] is not None]
+        speed = [r["speed_by_distance"][name] for r in rows if r["speed_by_distance"][name] is not None]
+        out[name] = {"episodes": len(cmd), "v_x_cmd": float(np.mean(cmd)) if cmd else None,
+                     "speed": float(np.mean(speed)) if speed else None}
+    return out
 
 
 def _keep_inner_trace(env: GateEnv, count: int, samples: list[dict]) -> None:
@@ -201,7 +263,8 @@ def summarise(rows: list[dict]) -> dict:
             "mean_collisions": mean("collisions"),
             "mean_contact_time": mean("contact_time"), "mean_airborne_time": mean("airborne_time"),
             "mean_take_off_distance": mean("take_off_distance"), "mean_peak_speed": mean("peak_speed"),
-            "mean_min_clearance": mean("min_clearance"), "by_lower_bar": by_lower_bar(rows)}
+            "mean_min_clearance": mean("min_clearance"), "by_lower_bar": by_lower_bar(rows),
+            "approach": approach_summary(rows)}
 
 
 # -- plots --------------------------------------------------------------------------------------------------------
