@@ -21,6 +21,7 @@ from consjump.kernels.observations import write_proprioception
 
 POLICY_DIM = 38  # w 3, g 3, q 12, qd 12, dphi_z 1, d_BG 3, a_H_{t-1} 2, l_out, l_in
 CRITIC_DIM = 41  # + base linear velocity (world frame)
+NUM_ACTIONS = 2  # (v_x_cmd, w_z_cmd)
 # With GateEnvConfig.gate_distance_obs (our extension, off by default) o_H gains one value at this index, the
 # distance base -> gate centre, and the critic's base velocity moves up by one.
 GATE_DISTANCE = POLICY_DIM
@@ -32,7 +33,7 @@ def policy_dim(gate_distance_obs: bool) -> int:
 
 def critic_dim(gate_distance_obs: bool) -> int:
     return CRITIC_DIM + int(gate_distance_obs)
-NUM_ACTIONS = 2  # (v_x_cmd, w_z_cmd)
+
 
 # Reward terms in buffer order (name, default weight); r = sum of weight * raw term.
 REWARD_TERMS = (
