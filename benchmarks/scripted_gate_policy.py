@@ -24,6 +24,7 @@ import warp as wp
 from consjump.envs.gate_env import GateEnv, gate_env_config
 from consjump.evaluation.gate_suites import build_suite, run_suite, summarise
 from consjump.kernels.frames import COORDS_PER_WORLD
+from consjump.motions.rotations import yaw_of
 from consjump.policy import load_low_level_policy
 
 wp.config.quiet = True  # Warp otherwise reports every kernel module it loads
@@ -38,8 +39,7 @@ def scripted_policy(env: GateEnv, v_far: float, v_near: float, switch: float):
 
     def policy(_obs: torch.Tensor) -> torch.Tensor:
         q = wp.to_torch(env.sim.state_0.joint_q).view(env.num_envs, COORDS_PER_WORLD)
-        x, y, z, w = q[:, 3], q[:, 4], q[:, 5], q[:, 6]
-        yaw = torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        yaw = torch.from_numpy(yaw_of(q[:, 3:7].numpy())).to(q.dtype)
         ahead = env.gate_t[:, :2] - q[:, :2]
         error = torch.remainder(torch.atan2(ahead[:, 1], ahead[:, 0]) - yaw + math.pi, 2.0 * math.pi) - math.pi
         v_x = torch.where(ahead.norm(dim=1) > switch, v_far, v_near)
