@@ -6,7 +6,7 @@ by the trainer (training.amp), because the discriminator lives in torch.
 
 import warp as wp
 
-from consjump.kernels.frames import base_ang_vel_world, base_lin_vel_world, base_quat, joint_vel
+from consjump.kernels.frames import base_ang_vel_world, base_lin_vel_world, base_pos, base_quat, joint_vel
 
 TASK = 0
 REGULARISATION = 1
@@ -15,13 +15,18 @@ TERMS = (
     ("track_lin_vel_xy", TASK, 1.0),  # exp(-4 |v_cmd_xy - v_xy|^2)
     ("track_ang_vel_z", TASK, 0.5),  # exp(-4 (w_cmd_z - w_z)^2)
     ("feet_air_height", TASK, 2.4),  # m_air * sum_i h_foot_i * ramp(commanded v_x) [* track_lin_vel_xy's kernel]
+    ("flight_base_height", TASK, 0.0),  # m_air * z_base * ramp(commanded v_x) [* track_lin_vel_xy's kernel]
     ("gait_pace", TASK, 0.5),  # (lateral - diagonal contact agreement) * (1 - ramp(commanded v_x)), v_x command > 0
     ("torques", REGULARISATION, -1.0e-5),  # ||tau||^2
     ("action_rate", REGULARISATION, -0.01),  # ||a_t - a_{t-1}||^2
     ("joint_acc", REGULARISATION, -2.5e-7),  # ||qdd||^2
 )
+# flight_base_height is not SPEC's (weight 0 is SPEC's reward): feet_air_height pays the sum of the foot heights, which
+# a policy earns by folding its legs up under a body that barely rises (TRAINING.md, session 7), while the gate needs
+# a longer flight (~0.44 s in the paper, 0.35 s ours). In flight the base follows its ballistic arc, so its height
+# can only be bought at take-off, and the term's sum over one flight grows with the flight's length and apex.
 TERM_NAMES = tuple(t[0] for t in TERMS)
-NUM_TERMS = len(TERMS)
+NUM_TERMS = wp.constant(len(TERMS))
 
 
 @wp.func
@@ -91,9 +96,9 @@ def low_level_rewards(
         acc2 += acc * acc
     track_lin = wp.exp(-tracking_sharpness * (ex * ex + ey * ey))
     fast = air_command_ramp(commands[w, 0], air_ramp_lo, air_ramp_hi)
-    air = all_feet_air[w] * heights * fast
+    flight = all_feet_air[w] * fast
     if air_gated_by_tracking != 0:
-        air *= track_lin
+        flight *= track_lin
     pace = float(0.0)
     if commands[w, 0] > 0.0:
         pace = (1.0 - fast) * pace_coupling(foot_contact[w, 0], foot_contact[w, 1], foot_contact[w, 2],
@@ -101,17 +106,18 @@ def low_level_rewards(
     raw = wp.vector(
         track_lin,
         wp.exp(-tracking_sharpness * ez * ez),
-        air,
+        flight * heights,
+        flight * base_pos(joint_q, w)[2],
         pace,
         tau2,
         rate2,
         acc2,
-        length=7,
+        length=NUM_TERMS,
         dtype=float,
     )
     task = float(0.0)
     reg = float(0.0)
-    for i in range(7):
+    for i in range(NUM_TERMS):
         t = weights[i] * raw[i]
         terms[w, i] = t
         episode_sums[w, i] += t

@@ -175,7 +175,8 @@ def test_low_level_rewards_term_by_term(rng, gated):
     air = (rng.random(N) < 0.5).astype(np.float32)
     tau = rng.normal(scale=20, size=(N, 12)).astype(np.float32)
     a, a_prev = rng.normal(size=(2, N, 12)).astype(np.float32)
-    weights = np.array([w for _, _, w in rewards.TERMS], np.float32) * rng.uniform(0.5, 2.0, rewards.NUM_TERMS)
+    defaults = {name: (w or 3.0) for name, _, w in rewards.TERMS}  # a term off by default is tested on, too
+    weights = np.array([defaults[n] for n in rewards.TERM_NAMES], np.float32) * rng.uniform(0.5, 2.0, rewards.NUM_TERMS)
     groups = np.array([g for _, g, _ in rewards.TERMS], np.int32)
     dt, sharp, r_task, r_reg, ramp_lo, ramp_hi = 0.02, 4.0, 0.8, 0.5, 1.2, 2.0
     terms = wp.zeros((N, rewards.NUM_TERMS), dtype=float, device=DEV)
@@ -195,6 +196,7 @@ def test_low_level_rewards_term_by_term(rng, gated):
         track_lin,
         np.exp(-4 * (cmd[:, 2] - om[:, 2]) ** 2),
         air * h.sum(1) * fast * (track_lin if gated else 1),
+        air * q[:, 2] * fast * (track_lin if gated else 1),
         pace,
         (tau ** 2).sum(1),
         ((a - a_prev) ** 2).sum(1),
@@ -202,11 +204,13 @@ def test_low_level_rewards_term_by_term(rng, gated):
     ], 1)
     ref_terms = raw * weights
     np.testing.assert_allclose(terms.numpy(), ref_terms, rtol=2e-4, atol=1e-6)
-    ref_r = r_task * ref_terms[:, :4].sum(1) + r_reg * ref_terms[:, 4:].sum(1)
+    task = groups == rewards.TASK
+    ref_r = r_task * ref_terms[:, task].sum(1) + r_reg * ref_terms[:, ~task].sum(1)
     np.testing.assert_allclose(rew.numpy(), ref_r, rtol=2e-4, atol=1e-5)
     np.testing.assert_allclose(sums.numpy(), 1.0 + ref_terms, rtol=2e-4, atol=1e-5)
-    assert rewards.TERM_NAMES == ("track_lin_vel_xy", "track_ang_vel_z", "feet_air_height", "gait_pace", "torques",
-                                  "action_rate", "joint_acc")
+    assert rewards.TERM_NAMES == ("track_lin_vel_xy", "track_ang_vel_z", "feet_air_height", "flight_base_height",
+                                  "gait_pace", "torques", "action_rate", "joint_acc")
+    assert list(groups) == [rewards.TASK] * 5 + [rewards.REGULARISATION] * 3
 
 
 def test_gait_pace_scores_canonical_gaits():
