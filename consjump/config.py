@@ -47,6 +47,9 @@ class ActuatorConfig:
     model: str = "pd"  # "pd" | "net"
     net_file: str | None = None
     net_activation: str | None = None  # softsign | tanh | elu | relu
+    # The motors' no-load speeds are the URDF's velocity limits times this (1 is our model, TRAINING.md); above 1
+    # the torque-speed line gives more torque at speed, as Isaac Lab's DC motor with saturation_effort > effort_limit.
+    no_load_speed_scale: float = 1.0
 
 
 @dataclass
@@ -135,6 +138,8 @@ class LowLevelEnvConfig:
         if not 0.0 <= self.commands.in_place_share <= 1.0:
             raise ValueError(f"commands.in_place_share must lie in [0, 1], got {self.commands.in_place_share}")
         a = self.actuator
+        if not a.no_load_speed_scale > 0:
+            raise ValueError(f"actuator.no_load_speed_scale must be positive, got {a.no_load_speed_scale}")
         if a.model not in ("pd", "net"):
             raise ValueError(f"actuator.model must be 'pd' or 'net', got {a.model!r}")
         if a.model == "net" and not a.net_file:

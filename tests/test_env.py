@@ -8,8 +8,9 @@ import warp as wp
 from consjump.config import LowLevelEnvConfig
 from consjump.envs.low_level import LowLevelEnv
 from consjump.kinematics import foot_positions_base
-from consjump.kernels import contacts as ck
+from consjump.kernels import actuator, contacts as ck
 from consjump.scenes import aliengo
+from tests.reference import motor_bounds
 
 
 def quiet_cfg(num_envs: int, **gate) -> LowLevelEnvConfig:
@@ -231,3 +232,31 @@ def test_contact_overflow_fails_loudly():
     message = r"overflow in 2 world\(s\).*BROADPHASE.*raise sim.nconmax \(now 2, 8 per world"
     with pytest.raises(RuntimeError, match=message):
         env.step(torch.zeros(2, 12))
+
+
+def test_no_load_speed_scale_widens_the_torque_speed_line_the_sim_applies():
+    """The config's no-load speed scale reaches the actuator kernel: at 14 rad/s a calf drives with the torque of
+    the scaled line (42% of peak at scale 1.5, against 12.5% unscaled), and braking keeps the peak."""
+    cfg = quiet_cfg(2)
+    cfg.actuator.no_load_speed_scale = 1.5
+    sim = LowLevelEnv(cfg).sim
+    n = sim.num_envs
+    q = sim.state_0.joint_q.numpy().reshape(n, 19)
+    qd = np.zeros((n, 18), np.float32)
+    qd[:, 6:] = 14.0
+    qd[1, 6:] = -14.0
+    target = np.tile(np.where(np.arange(12) < 6, 3.0, -3.0), (n, 1)).astype(np.float32)  # far off: torque clipped
+    torques = wp.zeros((n, 12), dtype=float)
+    wp.launch(actuator.pd_torques, (n, 12), [
+        wp.array(q.ravel(), dtype=float), wp.array(qd.ravel(), dtype=float), wp.array(target, dtype=float),
+        wp.array(target, dtype=float), wp.zeros(n, dtype=int), 0, 40.0, 1.0, wp.ones((n, 12), dtype=float),
+        wp.zeros((n, 12), dtype=float), sim.motor_limits, torques, wp.zeros(n * 18, dtype=float)])
+    pd = 40.0 * (target - q[:, 7:]) - qd[:, 6:]
+    lo, hi = motor_bounds(qd[:, 6:], no_load_speed_scale=1.5)
+    np.testing.assert_allclose(torques.numpy(), np.clip(pd, lo, hi), rtol=1e-5, atol=1e-4)
+    calf = np.arange(12) % 3 == 2
+    np.testing.assert_allclose(hi[0, calf], 44.4 * (1 - 14 / 24))
+    assert not np.allclose(hi, motor_bounds(qd[:, 6:])[1]), "the scale must change the line"
+    cfg.actuator.no_load_speed_scale = 0.0
+    with pytest.raises(ValueError, match="no_load_speed_scale"):
+        cfg.validate()
