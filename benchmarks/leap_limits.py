@@ -1,0 +1,91 @@
+"""What bounds the low level's leap: its flights and how close its motors run to the torque-speed line.
+
+Reads rollouts written by `consjump record` (one policy, a fixed command) and prints, over the steps after --skip-s:
+forward speed, the share of steps with all feet airborne, the flights (runs of all-airborne steps that end in the
+recording: count, mean and longest, 20 ms resolution), the base's rise from the last stance step to its highest point
+in each flight, and the share of stance steps on which the motor gives the torque its line allows (|tau| >= 98% of the
+bound at that joint speed: consjump.kernels.actuator.apply_torque), per joint kind, over all stance steps and over the
+last 0.1 s before each take-off. The gate needs a longer flight (TRAINING.md, session 11); if the take-off already runs
+on the line, a reward cannot buy one without a different take-off (TRAINING.md, session 12).
+
+usage: consjump record checkpoints/low/policy.pt --num-worlds 16 --seconds 6 --set "commands.v_x=(2.4,2.4)"
+         --set "commands.v_y=(0,0)" --set "commands.w_z=(0,0)" --out /tmp/bound.npz
+       python benchmarks/leap_limits.py /tmp/bound.npz [--skip-s 2] [--no-load-speed-scale 1.0]
+(--no-load-speed-scale: the recording's actuator.no_load_speed_scale, which the rollout file does not hold.)"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from consjump.rollout import load_rollout
+from consjump.scenes import aliengo
+
+JOINT_KINDS = ("hip", "thigh", "calf")
+ON_LINE = 0.98  # share of the torque bound that counts as on the line
+PRE_TAKE_OFF_S = 0.1
+
+
+def motor_bounds(joint_qd: np.ndarray, no_load_speed_scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) torque bounds of the actuator's DC-motor line at joint velocities (..., 12)."""
+    peak = aliengo.TORQUE_LIMITS
+    speed = joint_qd / (aliengo.VELOCITY_LIMITS * no_load_speed_scale)
+    return np.clip(peak * (-1 - speed), -peak, 0), np.clip(peak * (1 - speed), 0, peak)
+
+
+def flights(airborne: np.ndarray, base_z: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Durations (s) and base rises (m) of the all-airborne runs (T, W) that start after step 0 and end in the
+    recording; the rise is measured from the stance step before take-off."""
+    durations, rises = [], []
+    for w in range(airborne.shape[1]):
+        a = np.concatenate([[False], airborne[:, w], [False]]).astype(np.int8)
+        starts, ends = np.flatnonzero(np.diff(a) == 1), np.flatnonzero(np.diff(a) == -1)
+        for s, e in zip(starts, ends):
+            if s > 0 and e < airborne.shape[0]:
+                durations.append((e - s) * dt)
+                rises.append(base_z[s:e, w].max() - base_z[s - 1, w])
+    return np.array(durations), np.array(rises)
+
+
+def report(path: str, skip_s: float, no_load_speed_scale: float) -> None:
+    rollout = load_rollout(path)
+    a, dt = rollout.arrays, float(rollout.meta["control_dt"])
+    k = int(round(skip_s / dt))
+    contact = a["foot_contact"][k:] > 0.5
+    tau, qd = a["torques"][k:], a["joint_qd"][k:, :, 6:]
+    stance, airborne = contact.any(-1), ~contact.any(-1)
+    lo, hi = motor_bounds(qd, no_load_speed_scale)
+    on_line = ((tau >= ON_LINE * hi) & (hi > 0)) | ((tau <= ON_LINE * lo) & (lo < 0))
+    take_off = np.zeros_like(stance)
+    take_off[:-1] = stance[:-1] & airborne[1:]
+    before = np.zeros_like(stance)
+    for d in range(int(round(PRE_TAKE_OFF_S / dt))):
+        before[: len(before) - d] |= take_off[d:]
+    durations, rises = flights(airborne, a["joint_q"][k:, :, 2], dt)
+    print(f"{path}: {a['base_lin_vel'][k:, :, 0].mean():.2f} m/s forward, all feet airborne {airborne.mean():.0%}")
+    if len(durations):
+        print(f"  {len(durations)} flights: mean {durations.mean():.3f} s, longest {durations.max():.2f} s; "
+              f"base rise {rises.mean():.3f} m (max {rises.max():.3f})")
+    print(f"  stance steps with some joint on the torque-speed line: {on_line.any(-1)[stance].mean():.1%}; in the "
+          f"last {PRE_TAKE_OFF_S} s before {int(take_off.sum())} take-offs: {on_line.any(-1)[before].mean():.1%}")
+    for j, name in enumerate(JOINT_KINDS):
+        joints = slice(j, 12, 3)
+        print(f"  {name:5s} on the line: {on_line[..., joints][stance].mean():.1%} of stance, "
+              f"{on_line[..., joints][before].mean():.1%} before take-off; mean |qd| before take-off "
+              f"{np.abs(qd[..., joints][before]).mean():.1f} rad/s (no-load "
+              f"{aliengo.VELOCITY_LIMITS[j] * no_load_speed_scale:.0f})")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("rollouts", nargs="+")
+    p.add_argument("--skip-s", type=float, default=2.0, help="start transient left out")
+    p.add_argument("--no-load-speed-scale", type=float, default=1.0)
+    args = p.parse_args()
+    for path in args.rollouts:
+        report(path, args.skip_s, args.no_load_speed_scale)
+
+
+if __name__ == "__main__":
+    main()
