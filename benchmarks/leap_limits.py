@@ -22,7 +22,6 @@ import numpy as np
 from consjump.rollout import load_rollout
 from consjump.scenes import aliengo
 
-JOINT_KINDS = ("hip", "thigh", "calf")
 ON_LINE = 0.98  # share of the torque bound that counts as on the line
 PRE_TAKE_OFF_S = 0.1
 
@@ -69,8 +68,8 @@ def report(path: str, skip_s: float, no_load_speed_scale: float) -> None:
               f"base rise {rises.mean():.3f} m (max {rises.max():.3f})")
     print(f"  stance steps with some joint on the torque-speed line: {on_line.any(-1)[stance].mean():.1%}; in the "
           f"last {PRE_TAKE_OFF_S} s before {int(take_off.sum())} take-offs: {on_line.any(-1)[before].mean():.1%}")
-    for j, name in enumerate(JOINT_KINDS):
-        joints = slice(j, 12, 3)
+    for j, name in enumerate(aliengo.JOINT_KINDS):
+        joints = slice(j, aliengo.NUM_JOINTS, len(aliengo.JOINT_KINDS))
         print(f"  {name:5s} on the line: {on_line[..., joints][stance].mean():.1%} of stance, "
               f"{on_line[..., joints][before].mean():.1%} before take-off; mean |qd| before take-off "
               f"{np.abs(qd[..., joints][before]).mean():.1f} rad/s (no-load "
