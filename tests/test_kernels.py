@@ -175,8 +175,8 @@ def test_low_level_rewards_term_by_term(rng, gated):
     air = (rng.random(N) < 0.5).astype(np.float32)
     tau = rng.normal(scale=20, size=(N, 12)).astype(np.float32)
     a, a_prev = rng.normal(size=(2, N, 12)).astype(np.float32)
-    defaults = {name: (w or 3.0) for name, _, w in rewards.TERMS}  # a term off by default is tested on, too
-    weights = np.array([defaults[n] for n in rewards.TERM_NAMES], np.float32) * rng.uniform(0.5, 2.0, rewards.NUM_TERMS)
+    # a term off by default (weight 0) is tested at weight 3
+    weights = np.array([w or 3.0 for _, _, w in rewards.TERMS], np.float32) * rng.uniform(0.5, 2.0, rewards.NUM_TERMS)
     groups = np.array([g for _, g, _ in rewards.TERMS], np.int32)
     dt, sharp, r_task, r_reg, ramp_lo, ramp_hi = 0.02, 4.0, 0.8, 0.5, 1.2, 2.0
     terms = wp.zeros((N, rewards.NUM_TERMS), dtype=float, device=DEV)
