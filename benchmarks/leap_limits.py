@@ -10,8 +10,9 @@ on the line, a reward cannot buy one without a different take-off (TRAINING.md, 
 
 usage: consjump record checkpoints/low/policy.pt --num-worlds 16 --seconds 6 --set "commands.v_x=(2.4,2.4)"
          --set "commands.v_y=(0,0)" --set "commands.w_z=(0,0)" --out /tmp/bound.npz
-       python benchmarks/leap_limits.py /tmp/bound.npz [--skip-s 2] [--no-load-speed-scale 1.0]
-(--no-load-speed-scale: the recording's actuator.no_load_speed_scale, which the rollout file does not hold.)"""
+       python benchmarks/leap_limits.py /tmp/bound.npz [--skip-s 2]
+The motor line is the recording's own: actuator.no_load_speed_scale from the config `consjump record` stores in the
+rollout's meta.info."""
 
 from __future__ import annotations
 
@@ -26,11 +27,13 @@ ON_LINE = 0.98  # share of the torque bound that counts as on the line
 PRE_TAKE_OFF_S = 0.1
 
 
-def motor_bounds(joint_qd: np.ndarray, no_load_speed_scale: float) -> tuple[np.ndarray, np.ndarray]:
-    """(lower, upper) torque bounds of the actuator's DC-motor line at joint velocities (..., 12)."""
-    peak = aliengo.TORQUE_LIMITS
-    speed = joint_qd / (aliengo.VELOCITY_LIMITS * no_load_speed_scale)
-    return np.clip(peak * (-1 - speed), -peak, 0), np.clip(peak * (1 - speed), 0, peak)
+def no_load_speed_scale(rollout, path: str) -> float:
+    """The actuator.no_load_speed_scale the rollout was recorded with (its meta.info.config)."""
+    actuator = rollout.meta.get("info", {}).get("config", {}).get("actuator")
+    if not actuator or "no_load_speed_scale" not in actuator:
+        raise SystemExit(f"{path}: meta.info.config.actuator.no_load_speed_scale missing; record it with "
+                         "`consjump record` (a low-level rollout)")
+    return float(actuator["no_load_speed_scale"])
 
 
 def flights(airborne: np.ndarray, base_z: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -47,14 +50,15 @@ def flights(airborne: np.ndarray, base_z: np.ndarray, dt: float) -> tuple[np.nda
     return np.array(durations), np.array(rises)
 
 
-def report(path: str, skip_s: float, no_load_speed_scale: float) -> None:
+def report(path: str, skip_s: float) -> None:
     rollout = load_rollout(path)
+    scale = no_load_speed_scale(rollout, path)
     a, dt = rollout.arrays, float(rollout.meta["control_dt"])
     k = int(round(skip_s / dt))
     contact = a["foot_contact"][k:] > 0.5
     tau, qd = a["torques"][k:], a["joint_qd"][k:, :, 6:]
     stance, airborne = contact.any(-1), ~contact.any(-1)
-    lo, hi = motor_bounds(qd, no_load_speed_scale)
+    lo, hi = aliengo.motor_torque_bounds(qd, scale)
     on_line = ((tau >= ON_LINE * hi) & (hi > 0)) | ((tau <= ON_LINE * lo) & (lo < 0))
     take_off = np.zeros_like(stance)
     take_off[:-1] = stance[:-1] & airborne[1:]
@@ -73,17 +77,16 @@ def report(path: str, skip_s: float, no_load_speed_scale: float) -> None:
         print(f"  {name:5s} on the line: {on_line[..., joints][stance].mean():.1%} of stance, "
               f"{on_line[..., joints][before].mean():.1%} before take-off; mean |qd| before take-off "
               f"{np.abs(qd[..., joints][before]).mean():.1f} rad/s (no-load "
-              f"{aliengo.VELOCITY_LIMITS[j] * no_load_speed_scale:.0f})")
+              f"{aliengo.VELOCITY_LIMITS[j] * scale:.0f})")
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("rollouts", nargs="+")
     p.add_argument("--skip-s", type=float, default=2.0, help="start transient left out")
-    p.add_argument("--no-load-speed-scale", type=float, default=1.0)
     args = p.parse_args()
     for path in args.rollouts:
-        report(path, args.skip_s, args.no_load_speed_scale)
+        report(path, args.skip_s)
 
 
 if __name__ == "__main__":

@@ -34,6 +34,14 @@ JOINT_UPPER = np.tile([1.2217304764, 4.18879020479, -0.645771823238], NUM_LEGS)
 TORQUE_LIMITS = np.tile([35.278, 35.278, 44.4], NUM_LEGS)
 VELOCITY_LIMITS = np.tile([20.0, 20.0, 16.0], NUM_LEGS)  # rad/s (URDF); the actuator's no-load speeds
 
+
+def motor_torque_bounds(joint_qd: np.ndarray, no_load_speed_scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) torque the DC-motor line allows at joint velocities (..., 12), in numpy: the line that
+    consjump.kernels.actuator.apply_torque clips to, for tests and for analyses of recorded rollouts."""
+    speed = joint_qd / (VELOCITY_LIMITS * no_load_speed_scale)
+    return (np.clip(TORQUE_LIMITS * (-1 - speed), -TORQUE_LIMITS, 0),
+            np.clip(TORQUE_LIMITS * (1 - speed), 0, TORQUE_LIMITS))
+
 # Nominal standing pose: the action is an offset from it (hip 0, thigh 0.8 front / 1.0 rear, calf -1.5).
 NOMINAL_Q = np.array([0.0, 0.8, -1.5, 0.0, 0.8, -1.5, 0.0, 1.0, -1.5, 0.0, 1.0, -1.5])
 DEFAULT_KP = 40.0

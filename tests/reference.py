@@ -40,15 +40,8 @@ def roll_pitch(q: np.ndarray):
     return np.arctan2(r[..., 2, 1], r[..., 2, 2]), np.arcsin(np.clip(-r[..., 2, 0], -1, 1))
 
 
-def motor_bounds(joint_qd: np.ndarray, no_load_speed_scale: float = 1.0):
-    """DC-motor torque-speed line of our actuator: (lower, upper) torque bounds at joint velocities (..., 12)."""
+def motor_clip(tau: np.ndarray, joint_qd: np.ndarray) -> np.ndarray:
     from consjump.scenes import aliengo
 
-    peak = aliengo.TORQUE_LIMITS
-    speed = joint_qd / (aliengo.VELOCITY_LIMITS * no_load_speed_scale)
-    return np.clip(peak * (-1 - speed), -peak, 0), np.clip(peak * (1 - speed), 0, peak)
-
-
-def motor_clip(tau: np.ndarray, joint_qd: np.ndarray) -> np.ndarray:
-    lo, hi = motor_bounds(joint_qd)
+    lo, hi = aliengo.motor_torque_bounds(joint_qd)
     return np.clip(tau, lo, hi)

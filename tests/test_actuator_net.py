@@ -13,7 +13,7 @@ from consjump.config import LowLevelEnvConfig
 from consjump.envs.low_level import LowLevelEnv
 from consjump.kernels import actuator
 from consjump.scenes import aliengo
-from tests.reference import motor_bounds, motor_clip, random_states
+from tests.reference import motor_clip, random_states
 
 N = 32
 DEV = "cpu"
@@ -82,7 +82,7 @@ def test_net_torques_match_torch_with_history_strength_and_clip(net_file):
         np.testing.assert_allclose(torques, ref, rtol=1e-4, atol=1e-3)
         np.testing.assert_allclose(jf[:, 6:], ref, rtol=1e-4, atol=1e-3)
         assert np.all(jf[:, :6] == 0.0)
-        lo, hi = motor_bounds(qd[:, 6:])
+        lo, hi = aliengo.motor_torque_bounds(qd[:, 6:])
         at_bound = (ref == lo) | (ref == hi)
         clipped |= bool(at_bound.any() and (~at_bound).any())
     assert clipped, "both clipped and unclipped torques must occur"

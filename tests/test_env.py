@@ -10,7 +10,6 @@ from consjump.envs.low_level import LowLevelEnv
 from consjump.kinematics import foot_positions_base
 from consjump.kernels import actuator, contacts as ck
 from consjump.scenes import aliengo
-from tests.reference import motor_bounds
 
 
 def quiet_cfg(num_envs: int, **gate) -> LowLevelEnvConfig:
@@ -252,11 +251,11 @@ def test_no_load_speed_scale_widens_the_torque_speed_line_the_sim_applies():
         wp.array(target, dtype=float), wp.zeros(n, dtype=int), 0, 40.0, 1.0, wp.ones((n, 12), dtype=float),
         wp.zeros((n, 12), dtype=float), sim.motor_limits, torques, wp.zeros(n * 18, dtype=float)])
     pd = 40.0 * (target - q[:, 7:]) - qd[:, 6:]
-    lo, hi = motor_bounds(qd[:, 6:], no_load_speed_scale=1.5)
+    lo, hi = aliengo.motor_torque_bounds(qd[:, 6:], no_load_speed_scale=1.5)
     np.testing.assert_allclose(torques.numpy(), np.clip(pd, lo, hi), rtol=1e-5, atol=1e-4)
     calf = np.arange(12) % 3 == 2
     np.testing.assert_allclose(hi[0, calf], 44.4 * (1 - 14 / 24))
-    assert not np.allclose(hi, motor_bounds(qd[:, 6:])[1]), "the scale must change the line"
+    assert not np.allclose(hi, aliengo.motor_torque_bounds(qd[:, 6:])[1]), "the scale must change the line"
     cfg.actuator.no_load_speed_scale = 0.0
     with pytest.raises(ValueError, match="no_load_speed_scale"):
         cfg.validate()

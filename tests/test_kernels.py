@@ -6,7 +6,7 @@ import warp as wp
 
 from consjump.kernels import actuator, contacts as ck, gate, observations, resets, rewards, terminations
 from consjump.scenes import aliengo
-from tests.reference import motor_bounds, motor_clip, quat_to_matrix, random_states, roll_pitch, rotate_inv
+from tests.reference import motor_clip, quat_to_matrix, random_states, roll_pitch, rotate_inv
 
 N = 64
 DEV = "cpu"
@@ -44,13 +44,13 @@ def test_pd_torques_with_latency_and_torque_speed_limits_match_numpy(rng):
         jf = joint_f.numpy().reshape(N, 18)
         np.testing.assert_allclose(jf[:, 6:], ref, rtol=1e-5, atol=1e-4)
         assert np.all(jf[:, :6] == 0.0)
-    lo, hi = motor_bounds(qd[:, 6:])
+    lo, hi = aliengo.motor_torque_bounds(qd[:, 6:])
     assert (np.abs(ref) == aliengo.TORQUE_LIMITS).any(), "the peak-torque clip was never exercised"
     at_speed_bound = ((ref == hi) & (hi < aliengo.TORQUE_LIMITS)) | ((ref == lo) & (lo > -aliengo.TORQUE_LIMITS))
     assert at_speed_bound.any(), "the torque-speed line was never exercised"
     # at the no-load speed the motor cannot drive further, but it can brake with its peak torque
-    np.testing.assert_allclose(motor_bounds(aliengo.VELOCITY_LIMITS)[1], 0.0)
-    np.testing.assert_allclose(motor_bounds(aliengo.VELOCITY_LIMITS)[0], -aliengo.TORQUE_LIMITS)
+    np.testing.assert_allclose(aliengo.motor_torque_bounds(aliengo.VELOCITY_LIMITS)[1], 0.0)
+    np.testing.assert_allclose(aliengo.motor_torque_bounds(aliengo.VELOCITY_LIMITS)[0], -aliengo.TORQUE_LIMITS)
 
 
 def test_latch_targets_shifts_and_scales(rng):
