@@ -53,6 +53,19 @@ def test_pd_torques_with_latency_and_torque_speed_limits_match_numpy(rng):
     np.testing.assert_allclose(aliengo.motor_torque_bounds(aliengo.VELOCITY_LIMITS)[0], -aliengo.TORQUE_LIMITS)
 
 
+def test_motor_torque_bounds_on_the_dc_line_analytically():
+    """The numpy line the torque tests clip with: peak torque at rest, no driving torque at the no-load speed
+    (braking keeps the peak), half the peak at half of it, and the scale moves the no-load speed."""
+    peak, v0 = aliengo.TORQUE_LIMITS, aliengo.VELOCITY_LIMITS
+    speeds = np.stack([0 * v0, v0, -v0, 0.5 * v0, 2 * v0])
+    lo, hi = aliengo.motor_torque_bounds(speeds)
+    np.testing.assert_allclose(hi, [peak, 0 * peak, peak, 0.5 * peak, 0 * peak])
+    np.testing.assert_allclose(lo, [-peak, -peak, 0 * peak, -peak, -peak])
+    lo, hi = aliengo.motor_torque_bounds(v0[None], no_load_speed_scale=2.0)
+    np.testing.assert_allclose(hi[0], 0.5 * peak)
+    np.testing.assert_allclose(lo[0], -peak)
+
+
 def test_latch_targets_shifts_and_scales(rng):
     a = rng.normal(size=(N, 12)).astype(np.float32)
     prev, new = wp.zeros((N, 12), dtype=float, device=DEV), arr(rng.normal(size=(N, 12)).astype(np.float32))
