@@ -77,7 +77,7 @@ def report(path: str, skip_s: float) -> None:
         print(f"  {name:5s} on the line: {on_line[..., joints][stance].mean():.1%} of stance, "
               f"{on_line[..., joints][before].mean():.1%} before take-off; mean |qd| before take-off "
               f"{np.abs(qd[..., joints][before]).mean():.1f} rad/s (no-load "
-              f"{aliengo.VELOCITY_LIMITS[j] * scale:.0f})")
+              f"{aliengo.no_load_speeds(scale)[j]:.0f})")
 
 
 def main() -> None:

@@ -132,7 +132,7 @@ def contract(checkpoint: Path, iteration: int | None, files: dict[str, str], ver
                       "v0 = no_load_speed",
                "units": "Nm/rad, Nm s/rad"},
         "torque_limit": dict(zip(joints, aliengo.TORQUE_LIMITS.tolist())),
-        "no_load_speed": dict(zip(joints, aliengo.VELOCITY_LIMITS.tolist())),
+        "no_load_speed": dict(zip(joints, aliengo.no_load_speeds(act.no_load_speed_scale).tolist())),
         "control_rate_hz": 1.0 / cfg.sim.control_dt,
         "observation": layout,
         "command_ranges": {"v_x": list(cfg.commands.v_x), "v_y": list(cfg.commands.v_y),

@@ -35,10 +35,16 @@ TORQUE_LIMITS = np.tile([35.278, 35.278, 44.4], NUM_LEGS)
 VELOCITY_LIMITS = np.tile([20.0, 20.0, 16.0], NUM_LEGS)  # rad/s (URDF); the actuator's no-load speeds
 
 
+def no_load_speeds(no_load_speed_scale: float = 1.0) -> np.ndarray:
+    """The actuator's no-load speeds (rad/s, per joint): the URDF's velocity limits times
+    ActuatorConfig.no_load_speed_scale. The sim, the export contract and motor_torque_bounds all read them here."""
+    return VELOCITY_LIMITS * no_load_speed_scale
+
+
 def motor_torque_bounds(joint_qd: np.ndarray, no_load_speed_scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """(lower, upper) torque the DC-motor line allows at joint velocities (..., 12), in numpy: the line that
     consjump.kernels.actuator.apply_torque clips to, for tests and for analyses of recorded rollouts."""
-    speed = joint_qd / (VELOCITY_LIMITS * no_load_speed_scale)
+    speed = joint_qd / no_load_speeds(no_load_speed_scale)
     return (np.clip(TORQUE_LIMITS * (-1 - speed), -TORQUE_LIMITS, 0),
             np.clip(TORQUE_LIMITS * (1 - speed), 0, TORQUE_LIMITS))
 

@@ -10,7 +10,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from consjump.export import TOLERANCE, _training_config, export_low
+from consjump.export import TOLERANCE, _training_config, contract, export_low
 from consjump.low_cli import add_export_low_args, run_export_low
 from consjump.policy import load_low_level_policy, load_policy
 from consjump.scenes import aliengo
@@ -128,3 +128,14 @@ def test_contract_uses_the_runs_training_config(tmp_path):
     (shipped / "training_config.json").write_text(json.dumps({"env": {"actuator": {"kp": 45.0}}}))
     cfg, source = _training_config(shipped / "policy.pt")
     assert cfg.actuator.kp == 45.0 and source.endswith("training_config.json")
+
+
+def test_contract_states_the_no_load_speeds_the_policy_was_trained_with(tmp_path):
+    """A run trained on a scaled torque-speed line exports that line, not the URDF's velocity limits."""
+    (tmp_path / "config.json").write_text(json.dumps({"env": {"actuator": {"no_load_speed_scale": 1.5}}}))
+    checkpoint = tmp_path / "model_7.pt"
+    checkpoint.write_bytes(b"not read beyond its hash")
+    stated = contract(checkpoint, 7, {}, {})["no_load_speed"]
+    expected = [20.0 * 1.5, 20.0 * 1.5, 16.0 * 1.5] * aliengo.NUM_LEGS
+    assert list(stated) == list(aliengo.JOINT_NAMES)
+    np.testing.assert_allclose(list(stated.values()), expected)

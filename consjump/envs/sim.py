@@ -87,7 +87,7 @@ class Simulation:
         n = self.num_envs
         f32 = dict(dtype=float)
         self.nominal_q = wp.array(aliengo.NOMINAL_Q.astype(np.float32), **f32)
-        no_load_speeds = aliengo.VELOCITY_LIMITS * self.act_cfg.no_load_speed_scale
+        no_load_speeds = aliengo.no_load_speeds(self.act_cfg.no_load_speed_scale)
         self.motor_limits = wp.array(np.stack([aliengo.TORQUE_LIMITS, no_load_speeds], 1).astype(np.float32),
                                      dtype=wp.vec2)
         self.foot_body_local = wp.array(self.layout.foot_body_local, dtype=int)
