@@ -48,9 +48,6 @@ def test_pd_torques_with_latency_and_torque_speed_limits_match_numpy(rng):
     assert (np.abs(ref) == aliengo.TORQUE_LIMITS).any(), "the peak-torque clip was never exercised"
     at_speed_bound = ((ref == hi) & (hi < aliengo.TORQUE_LIMITS)) | ((ref == lo) & (lo > -aliengo.TORQUE_LIMITS))
     assert at_speed_bound.any(), "the torque-speed line was never exercised"
-    # at the no-load speed the motor cannot drive further, but it can brake with its peak torque
-    np.testing.assert_allclose(aliengo.motor_torque_bounds(aliengo.VELOCITY_LIMITS)[1], 0.0)
-    np.testing.assert_allclose(aliengo.motor_torque_bounds(aliengo.VELOCITY_LIMITS)[0], -aliengo.TORQUE_LIMITS)
 
 
 def test_motor_torque_bounds_on_the_dc_line_analytically():
