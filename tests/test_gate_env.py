@@ -377,6 +377,25 @@ def test_passes_in_flight_count_only_crossings_with_a_take_off():
     assert s["mean_take_off_distance"] == pytest.approx(0.3)
 
 
+def test_passes_binned_by_where_the_leap_began():
+    from consjump.evaluation.gate_suites import by_take_off
+
+    def row(passed, take_off, success):
+        return {"passed": passed, "take_off_distance": take_off, "success": success,
+                "fell": float(passed and not success), "missed": float(not passed), "timeout": 0.0}
+
+    # leaps from 0.05 (bin [0, 0.2)), 0.25 and 0.39 ([0.2, 0.4)), 0.61 m ([0.6, 0.8)) and -0.1 m ([-0.2, 0)) before
+    # the plane; two passes with a foot down (NaN in memory, null from JSON); a miss, which is no pass
+    rows = [row(1.0, 0.05, False), row(1.0, 0.25, True), row(1.0, 0.39, False), row(1.0, 0.61, True),
+            row(1.0, -0.1, True), row(1.0, float("nan"), True), row(1.0, None, False), row(0.0, float("nan"), False)]
+    split = by_take_off(rows)
+    bins = split["in_flight"]
+    assert [b["take_off_m"] for b in bins] == [[-0.2, 0.0], [0.0, 0.2], [0.2, 0.4], [0.6, 0.8]]
+    assert [(b["episodes"], b["successes"], b["falls"]) for b in bins] == [(1, 1, 0), (1, 0, 1), (2, 1, 1), (1, 1, 0)]
+    assert (split["foot_down"]["episodes"], split["foot_down"]["success_rate"]) == (2, 0.5)
+    assert by_take_off(rows[:5])["foot_down"] is None
+
+
 def test_approach_profile_bins_the_approach_of_the_first_episode():
     """Staged 50 Hz states of 3 worlds over two high-level steps of 2 inner steps each, against hand-binned means:
     world 0 walks in from 3.2 m, world 1 is beside the gate (distance from the centre, not along x) and then
@@ -430,6 +449,9 @@ def test_evaluate_writes_report_and_plots(spy_env, tmp_path):
     saved = json.load(open(tmp_path / "report.json"))
     assert saved["suites"]["random"]["episodes"] == 2
     assert sum(b["episodes"] for b in saved["suites"]["random"]["by_lower_bar"]) == 2
+    take_off = saved["suites"]["random"]["by_take_off"]
+    assert sum(b["episodes"] for b in take_off["in_flight"]) + (take_off["foot_down"] or {"episodes": 0})["episodes"] \
+        == saved["suites"]["random"]["passes"]
     assert 1 <= saved["suites"]["random"]["approach"][">=3 m"]["episodes"] <= 2  # gates 1.2 .. 6 m ahead
     for row in saved["episodes"]:
         assert set(row) >= {"success", "collisions", "contact_time", "take_off_distance", "airborne_time",

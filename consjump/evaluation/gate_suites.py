@@ -227,27 +227,45 @@ LOWER_BAR_BIN_M = 0.05  # width of the lower-bar height bins in the report's by_
 
 
 def outcome_counts(rows: list[dict]) -> dict:
-    """Episodes, successes and how the others ended; shared by the suite summary and its by_lower_bar bins."""
+    """Episodes, successes and how the others ended; shared by the suite summary and its binned breakdowns."""
     return {"episodes": len(rows), "successes": int(sum(r["success"] for r in rows)),
             "success_rate": float(np.mean([r["success"] for r in rows])),
             "falls": int(sum(r["fell"] for r in rows)), "misses": int(sum(r["missed"] for r in rows)),
             "timeouts": int(sum(r["timeout"] for r in rows))}
 
 
-def by_lower_bar(rows: list[dict], width: float = LOWER_BAR_BIN_M) -> list[dict]:
-    """Outcomes binned by the height of the opening's lower edge (gate centre z minus half the inner side): the
-    frame part a bounding robot's legs clip, so it shows what the low level's jump clears. Empty bins left out."""
+def _binned_outcomes(rows: list[dict], value, width: float, key: str) -> list[dict]:
+    """Outcome counts of the rows in bins [k * width, (k + 1) * width) of value(row), named by key; empty bins left
+    out."""
     bins: dict[int, list[dict]] = {}
     for r in rows:
-        bins.setdefault(int(np.floor((r["gate"][2] - 0.5 * r["gate"][4]) / width + 1e-9)), []).append(r)
-    return [{"lower_bar_m": [round(b * width, 6), round((b + 1) * width, 6)], **outcome_counts(bins[b])}
-            for b in sorted(bins)]
+        bins.setdefault(int(np.floor(value(r) / width + 1e-9)), []).append(r)
+    return [{key: [round(b * width, 6), round((b + 1) * width, 6)], **outcome_counts(bins[b])} for b in sorted(bins)]
+
+
+def by_lower_bar(rows: list[dict], width: float = LOWER_BAR_BIN_M) -> list[dict]:
+    """Outcomes binned by the height of the opening's lower edge (gate centre z minus half the inner side): the
+    frame part a bounding robot's legs clip, so it shows what the low level's jump clears."""
+    return _binned_outcomes(rows, lambda r: r["gate"][2] - 0.5 * r["gate"][4], width, "lower_bar_m")
 
 
 def crossed_in_flight(row: dict) -> bool:
     """The base passed through the opening during an all-feet-airborne stretch (a jump), not with a foot down."""
     take_off = row["take_off_distance"]
     return bool(row["passed"]) and take_off is not None and bool(np.isfinite(take_off))
+
+
+TAKE_OFF_BIN_M = 0.2  # width of the take-off distance bins in the report's by_take_off breakdown
+
+
+def by_take_off(rows: list[dict], width: float = TAKE_OFF_BIN_M) -> dict:
+    """Outcomes of the passes made in flight, binned by where that leap began (metres before the gate plane), and of
+    the passes made with a foot down: where the gate policy places its take-off, and what each place is worth.
+    foot_down is null when every pass was made in flight."""
+    foot_down = [r for r in rows if r["passed"] and not crossed_in_flight(r)]
+    return {"in_flight": _binned_outcomes([r for r in rows if crossed_in_flight(r)], lambda r: r["take_off_distance"],
+                                          width, "take_off_m"),
+            "foot_down": outcome_counts(foot_down) if foot_down else None}
 
 
 def summarise(rows: list[dict]) -> dict:
@@ -264,6 +282,7 @@ def summarise(rows: list[dict]) -> dict:
             "mean_contact_time": mean("contact_time"), "mean_airborne_time": mean("airborne_time"),
             "mean_take_off_distance": mean("take_off_distance"), "mean_peak_speed": mean("peak_speed"),
             "mean_min_clearance": mean("min_clearance"), "by_lower_bar": by_lower_bar(rows),
+            "by_take_off": by_take_off(rows),
             "approach": approach_summary(rows)}
 
 
