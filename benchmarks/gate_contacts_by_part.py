@@ -19,7 +19,7 @@ import numpy as np
 import torch
 import warp as wp
 
-from consjump.envs.gate_env import GateEnv, gate_env_config, load_high_level_policy
+from consjump.envs.gate_env import GateEnv, gate_env_config, load_high_level_policy, succeeded
 from consjump.evaluation.gate_suites import STAT_NAMES, build_suite, first_episodes
 from consjump.gate_cli import resolve_low_checkpoint
 from consjump.kernels import contacts as ck
@@ -109,7 +109,7 @@ def main() -> None:
     with wp.ScopedDevice("cpu"):
         stats, finished = first_episodes(env, high, obs, tally.after_step)
     col = {name: stats[:, i].numpy() for i, name in enumerate(STAT_NAMES)}
-    success = (col["passed"] == 1.0) & (col["fell"] == 0.0)
+    success = succeeded(col["passed"], col["fell"], col["timeout"]) == 1.0
     outcome = np.where(success, "success", np.where(col["fell"] == 1.0,
                        np.where(col["passed"] == 1.0, "fell after passing", "fell before passing"), "other"))
 

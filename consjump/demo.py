@@ -7,7 +7,7 @@ from pathlib import Path
 
 import torch
 
-from consjump.envs.gate_env import GateEnv, gate_env_config, load_high_level_policy
+from consjump.envs.gate_env import GateEnv, gate_env_config, load_high_level_policy, succeeded
 from consjump.evaluation.gate_suites import build_suite, first_episodes
 from consjump.kernels import gate_events as ge
 from consjump.policy import load_low_level_policy, torch_device
@@ -66,7 +66,7 @@ def run_demo_episodes(low: str | Path, high: str | Path, gates: int = 4, device:
     for i in range(gates):
         row = {name: float(stats[i, j]) for j, name in enumerate(env.stat_names)}
         row["gate"] = spec.gates[i].tolist()
-        row["success"] = row["passed"] == 1.0 and row["fell"] == 0.0
+        row["success"] = bool(succeeded(row["passed"], row["fell"], row["timeout"]) == 1.0)
         rows.append(row)
     return rows
 

@@ -36,6 +36,9 @@ def add_train_high_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--low", required=True, metavar="CHECKPOINT",
                    help="frozen low level: rsl_rl model_<it>.pt or a TorchScript export")
     add_common_train_args(p, LOG_ROOT, _SET_HELP)
+    p.add_argument("--fresh-critic", action="store_true",
+                   help="with --checkpoint or --resume: keep the actor, start the critic and optimiser anew (a "
+                        "critic trained on other rewards, e.g. another rewards.scale, would mislead the actor)")
 
 
 def run_train_high(args) -> int:
@@ -49,7 +52,7 @@ def run_train_high(args) -> int:
     runner_cfg = apply_runner_overrides(high_runner_cfg(), args.runner_set)
     run_dir = train_high(args.low, cfg, runner_cfg, args.max_iterations, log_root=args.log_root,
                          run_name=args.run_name, resume_from=resume_from,
-                         action_std=args.reset_action_std)
+                         action_std=args.reset_action_std, fresh_critic=args.fresh_critic)
     if run_dir is not None:
         print(f"run folder: {run_dir}")
     return 0

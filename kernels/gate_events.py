@@ -278,8 +278,8 @@ def end_step(
     energy: wp.array(dtype=float),
     limit_excess: wp.array(dtype=float),
     weights: wp.array(dtype=float),
+    reward_scale: float,
     max_episode_length: int,
-    end_on_miss: int,
     episode_length: wp.array(dtype=int),
     ep: wp.array2d(dtype=float),
     last_actions: wp.array2d(dtype=float),
@@ -290,8 +290,13 @@ def end_step(
     truncated: wp.array(dtype=float),
     done: wp.array(dtype=float),
 ):
-    """Reward table of SPEC on the state after the inner steps, then episode ends: fall or miss terminate;
-    the post-passage run and the length limit truncate (the critic bootstraps through them)."""
+    """Reward table of SPEC on the state after the inner steps, then episode ends. Every end event terminates: a
+    fall, a miss, and the post-passage run, which completes the task; only the length limit truncates (the critic
+    bootstraps through it). The success end must not truncate: rsl_rl bootstraps a time-out with gamma * V of the
+    state before it, which already counts the landing term paid on that step, so each success raised the critic's
+    target by its own value (the shipped gate critic predicted ~17,000 against Monte Carlo returns of ~1,000,
+    TRAINING.md, session 14). The reward PPO sees is reward_scale x the sum of the weighted terms; the terms and
+    their episode sums stay in the table's units."""
     w = wp.tid()
     d = reward_direction(joint_q, gate, w, ep[w, PASSED])
     v = base_lin_vel_world(joint_qd, w)
@@ -315,13 +320,13 @@ def end_step(
         r += t
     if not wp.isfinite(r):
         r = 0.0
-    reward[w] = r
+    reward[w] = reward_scale * r
     for i in range(NUM_ACTIONS):
         last_actions[w, i] = actions[w, i]
     episode_length[w] += 1
-    term = ep[w, FELL] != 0.0 or (end_on_miss != 0 and ep[w, MISSED] != 0.0)
-    trunc = not term and (ep[w, ENDED] != 0.0 or episode_length[w] >= max_episode_length)
-    if trunc and ep[w, ENDED] == 0.0:
+    term = ep[w, ENDED] != 0.0
+    trunc = not term and episode_length[w] >= max_episode_length
+    if trunc:
         ep[w, TIMEOUT] = 1.0
     terminated[w] = wp.where(term, 1.0, 0.0)
     truncated[w] = wp.where(trunc, 1.0, 0.0)

@@ -210,6 +210,10 @@ def test_bad_config_fails_before_building():
     cfg.rewards.weights["speed"] = 1.0
     with pytest.raises(ValueError, match="unknown terms \\['speed'\\]"):
         GateEnv(cfg, untrained_low_level_policy())
+    cfg = small_cfg()
+    cfg.rewards.scale = 0.0
+    with pytest.raises(ValueError, match="rewards.scale must be positive, got 0.0"):
+        GateEnv(cfg, untrained_low_level_policy())
 
 
 # -- training and CLI ---------------------------------------------------------------------------------------------
@@ -255,6 +259,37 @@ def test_two_iteration_training_writes_and_resumes(low_ckpt, tmp_path):
     # the noise was reset before the one PPO iteration, which moves it by at most a few learning-rate steps
     std = ckpt2["actor_state_dict"]["distribution.std_param"]
     assert torch.allclose(std, torch.tensor([0.3, 0.2]), atol=0.03), std
+
+
+def test_fresh_critic_resume_keeps_the_actor_and_starts_the_critic_anew(low_ckpt, tmp_path):
+    cfg = small_cfg()
+    cfg.record_inner_trace = False
+    run = train_high(str(low_ckpt), cfg, tiny_runner_cfg(), 1, log_root=str(tmp_path), run_name="a")
+    before = torch.load(os.path.join(run, "model_0.pt"), weights_only=True)
+    # a critic far from any fresh initialisation (which, with the same seed, would repeat run a's)
+    before["critic_state_dict"]["mlp.0.weight"] += 1.0
+    torch.save(before, tmp_path / "shifted.pt")
+    for fresh in (False, True):
+        run2 = train_high(str(low_ckpt), cfg, tiny_runner_cfg(), 1, log_root=str(tmp_path), run_name=f"b{fresh}",
+                          resume_from=str(tmp_path / "shifted.pt"), fresh_critic=fresh)
+        after = torch.load(os.path.join(run2, "model_1.pt"), weights_only=True)
+        assert json.load(open(os.path.join(run2, "config.json")))["fresh_critic"] == fresh
+        # one Adam step (1 epoch, 1 mini-batch) moves a loaded weight by about the learning rate, 1e-3
+        actor_moved = (after["actor_state_dict"]["mlp.0.weight"] - before["actor_state_dict"]["mlp.0.weight"]).abs()
+        critic_moved = (after["critic_state_dict"]["mlp.0.weight"]
+                        - before["critic_state_dict"]["mlp.0.weight"]).abs()
+        assert actor_moved.max() < 3e-3
+        assert (critic_moved.min() > 0.5) == fresh and (critic_moved.max() < 3e-3) != fresh, critic_moved
+    with pytest.raises(ValueError, match="--fresh-critic keeps the actor of a checkpoint"):
+        train_high(str(low_ckpt), cfg, tiny_runner_cfg(), 1, log_root=str(tmp_path), fresh_critic=True)
+
+
+def test_success_needs_the_post_passage_run_to_end_without_a_fall():
+    from consjump.envs.gate_env import succeeded
+
+    passed, fell, timeout = (np.array(x, np.float32) for x in ([1, 1, 1, 0], [0, 1, 0, 0], [0, 0, 1, 1]))
+    np.testing.assert_array_equal(succeeded(passed, fell, timeout), [1, 0, 0, 0])
+    assert succeeded(torch.tensor(1.0), torch.tensor(0.0), torch.tensor(0.0)) == 1.0
 
 
 def test_widened_checkpoint_acts_as_before_and_resumes_with_the_gate_distance(low_ckpt, tmp_path):

@@ -279,8 +279,9 @@ def test_rewards_and_episode_ends_match_numpy(rng):
     sums = arr(np.ones((n, ge.NUM_REWARDS), np.float32))
     last = wp.zeros((n, 2), dtype=float, device=DEV)
     ep_wp, len_wp = arr(ep), arr(length, int)
+    scale = 0.01
     wp.launch(ge.end_step, n, [arr(q.ravel()), arr(qd.ravel()), arr(gate), arr(actions), arr(energy), arr(excess),
-                               arr(weights), 80, 1, len_wp, ep_wp, last, terms, out["reward"], sums,
+                               arr(weights), scale, 80, len_wp, ep_wp, last, terms, out["reward"], sums,
                                out["terminated"], out["truncated"], out["done"]], device=DEV)
     rel = gate[:, :3] - q[:, :3]
     d = rel / np.linalg.norm(rel, axis=1, keepdims=True)
@@ -291,17 +292,18 @@ def test_rewards_and_episode_ends_match_numpy(rng):
     new_collisions = ep[:, ge.COLLISIONS] - charged_before
     raw = np.stack([(v * d).sum(1), yaw_angle(d, v), energy, excess, passage, landed, new_collisions], 1)
     np.testing.assert_allclose(terms.numpy(), raw * weights, rtol=1e-4, atol=1e-4)
-    np.testing.assert_allclose(out["reward"].numpy(), (raw * weights).sum(1), rtol=1e-4, atol=1e-3)
+    np.testing.assert_allclose(out["reward"].numpy(), scale * (raw * weights).sum(1), rtol=1e-4, atol=1e-5)
     np.testing.assert_allclose(sums.numpy(), 1 + raw * weights, rtol=1e-4, atol=1e-3)
     np.testing.assert_array_equal(last.numpy(), actions)
     np.testing.assert_array_equal(len_wp.numpy(), length + 1)
-    term = (flags[:, 1] == 1) | (flags[:, 2] == 1)
-    trunc = ~term & ((ep[:, ge.ENDED] == 1) | (length + 1 >= 80))
+    # every end event (fall, miss, the post-passage run) terminates; only the length limit truncates
+    term = ep[:, ge.ENDED] == 1
+    trunc = ~term & (length + 1 >= 80)
     np.testing.assert_array_equal(out["terminated"].numpy(), term)
     np.testing.assert_array_equal(out["truncated"].numpy(), trunc)
     np.testing.assert_array_equal(out["done"].numpy(), term | trunc)
     timeout = ep_wp.numpy()[:, ge.TIMEOUT]
-    np.testing.assert_array_equal(timeout, trunc & (ep[:, ge.ENDED] == 0))
+    np.testing.assert_array_equal(timeout, trunc)
     np.testing.assert_array_equal(ep_wp.numpy()[:, ge.PASSAGE_PAID], flags[:, 0])
     np.testing.assert_array_equal(ep_wp.numpy()[:, ge.COLLISIONS_PAID], ep[:, ge.COLLISIONS])
 

@@ -34,11 +34,14 @@ def train_high(
     run_name: str = "",
     resume_from: str | None = None,
     action_std: list[float] | None = None,
+    fresh_critic: bool = False,
 ) -> str | None:
     """Train (or resume from a checkpoint into a new run folder); returns the run folder (None on ranks > 0 of a
     multi-GPU run, which write nothing). Ctrl-C saves model_<it>.pt of the iteration reached before it stops."""
     if max_iterations <= 0:
         raise ValueError(f"--max-iterations must be positive, got {max_iterations}")
+    if fresh_critic and resume_from is None:
+        raise ValueError("--fresh-critic keeps the actor of a checkpoint: give --checkpoint or --resume")
     if resume_from is not None and not os.path.isfile(resume_from):
         raise FileNotFoundError(f"checkpoint to resume not found: {resume_from}")
     device = env_cfg.low.sim.device
@@ -49,7 +52,8 @@ def train_high(
     run_dir = start_run_dir(log_root, run_name,
                             {"env": dataclasses.asdict(env.cfg), "runner": runner_cfg,
                              "low_checkpoint": os.path.abspath(low_checkpoint), "resumed_from": resume_from,
-                             "reset_action_std": action_std, "max_iterations": max_iterations})
+                             "reset_action_std": action_std, "fresh_critic": fresh_critic,
+                             "max_iterations": max_iterations})
     runner = AtomicOnPolicyRunner(env, runner_cfg, log_dir=run_dir, device=str(env.device))
-    learn(runner, run_dir, max_iterations, resume_from, action_std)
+    learn(runner, run_dir, max_iterations, resume_from, action_std, fresh_critic)
     return run_dir

@@ -123,17 +123,24 @@ def set_action_std(runner, std: list[float]) -> None:
             dist.log_std_param.copy_(value.log())
 
 
+# What a resume with a fresh critic loads: the actor (with its normaliser and action noise) and the iteration count;
+# the critic and the Adam state (whose moments are the old critic's too) start anew.
+FRESH_CRITIC_LOAD = {"actor": True, "critic": False, "optimizer": False, "iteration": True}
+
+
 def learn(runner, run_dir: str | None, iterations: int, resume_from: str | None,
-          action_std: list[float] | None = None) -> None:
+          action_std: list[float] | None = None, fresh_critic: bool = False) -> None:
     """runner.learn with resume (the loaded iteration is not repeated) and a checkpoint on Ctrl-C into run_dir (rank
     0's; None on the other ranks, which stop without saving). Every rank loads resume_from, so all start alike;
-    action_std, if given, then replaces the policy's action noise (set_action_std)."""
+    action_std, if given, then replaces the policy's action noise (set_action_std); fresh_critic keeps only the
+    actor of resume_from (FRESH_CRITIC_LOAD), for a critic trained on other rewards."""
     if str(runner.device).startswith("cuda"):
         # TF32 matmuls: the PPO and discriminator updates are most of an iteration's time on the GPU, and RL
         # gradients do not need full FP32 mantissas (Isaac Lab's trainers leave this to the user; we choose it).
         torch.backends.cuda.matmul.allow_tf32 = True
     if resume_from is not None:
-        runner.load(resume_from, map_location=str(runner.device))  # a GPU checkpoint resumes on CPU and back
+        # a GPU checkpoint resumes on CPU and back
+        runner.load(resume_from, FRESH_CRITIC_LOAD if fresh_critic else None, map_location=str(runner.device))
         runner.current_learning_iteration += 1
     if action_std is not None:
         set_action_std(runner, action_std)

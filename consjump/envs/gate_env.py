@@ -43,12 +43,18 @@ class ActionLimitConfig:
 @dataclass
 class GateRewardConfig:
     weights: dict[str, float] = field(default_factory=lambda: dict(ge.REWARD_TERMS))
+    # PPO gets scale x the weighted sum (logged terms stay in the table's units). Our choice: with the 1000-point
+    # passage and landing terms the returns run to ~2,000, and rsl_rl's value clipping (0.2 per update, absolute)
+    # and Adam's step size let the critic follow such returns only over hundreds of iterations; at 0.01 they are
+    # legged_gym's size (~10-20). A common factor leaves the optimal policy, and PPO's normalised advantages, as
+    # they are. 1.0: SPEC's figures as they stand.
+    scale: float = 0.01
 
 
 @dataclass
 class GateEpisodeConfig:
     episode_length_s: float = 8.0  # the farthest gate (6 m ahead, 1.8 m aside) takes ~5 s at a pacing speed
-    post_passage_s: float = 1.0  # land and keep running for this long after passage, then end (truncation)
+    post_passage_s: float = 1.0  # land and keep running for this long after passage, then end (termination)
     end_on_miss: bool = True  # crossing the gate plane outside the inner square ends the episode (termination)
 
 
@@ -78,6 +84,8 @@ class GateEnvConfig:
         unknown = set(self.rewards.weights) - set(ge.REWARD_NAMES)
         if unknown:
             raise ValueError(f"rewards.weights: unknown terms {sorted(unknown)}; known: {list(ge.REWARD_NAMES)}")
+        if not self.rewards.scale > 0:
+            raise ValueError(f"rewards.scale must be positive, got {self.rewards.scale}")
         e = self.episode
         if e.episode_length_s <= 0 or e.post_passage_s < 0:
             raise ValueError(f"episode.episode_length_s must be positive and post_passage_s non-negative, got "
@@ -90,6 +98,12 @@ class GateEnvConfig:
         low.commands.resample_time = 0.0
         low.init.yaw_range = 0.0
         low.termination.episode_length_s = self.episode.episode_length_s + 1.0
+
+
+def succeeded(passed, fell, timeout):
+    """1 where an episode succeeded: the base passed through the opening and the post-passage run ended without a
+    fall; a pass that the time limit cut short is a time-out. 0/1 flags as floats, arrays or tensors."""
+    return passed * (1.0 - fell) * (1.0 - timeout)
 
 
 # -- policies at the boundary ----------------------------------------------------------------------------------
@@ -321,7 +335,7 @@ class GateEnv:
                     self.on_inner_step(self, k)
             wp.launch(ge.end_step, n, [
                 s.state_0.joint_q, s.state_0.joint_qd, s.gate, self.actions, self.energy, self.limit_excess,
-                self.reward_weights, self.max_episode_length, int(e.end_on_miss), self.episode_length, self.ep,
+                self.reward_weights, self.cfg.rewards.scale, self.max_episode_length, self.episode_length, self.ep,
                 self.last_actions, self.terms, self.reward, self.episode_sums, self.terminated, self.truncated,
                 self.done])
             if self._shift_armed:
@@ -345,7 +359,7 @@ class GateEnv:
         log = {f"/reward/{name}": sums[:, i] for i, name in enumerate(self.reward_names)}
         fin = self.ep_final_t[done]
         col = {name: fin[:, i] for i, name in enumerate(STAT_NAMES)}
-        log["/gate/success"] = col["passed"] * (1.0 - col["fell"])
+        log["/gate/success"] = succeeded(col["passed"], col["fell"], col["timeout"])
         for name in ("passed", "missed", "fell", "timeout", "collisions", "contact_time", "airborne_time",
                      "peak_speed"):
             log[f"/gate/{name}"] = col[name]

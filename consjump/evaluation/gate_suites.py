@@ -21,7 +21,7 @@ import torch
 
 from consjump.atomic import write_json
 from consjump.config import GateConfig
-from consjump.envs.gate_env import STAT_NAMES, GateEnv
+from consjump.envs.gate_env import STAT_NAMES, GateEnv, succeeded
 from consjump.perception.image_io import write_png
 from consjump.perception.loop import CameraGateSource, CameraLoopConfig
 from consjump.perception.plotting import line_chart
@@ -138,7 +138,7 @@ def run_suite(env: GateEnv, policy, spec: SuiteSpec) -> tuple[list[dict], list[d
             row = {"suite": spec.name, "episode": start + i, "gate": spec.gates[start + i].tolist(),
                    "shift_y": float(spec.shift_y[start + i])}
             row.update({name: float(stats[i, j]) for j, name in enumerate(STAT_NAMES)})
-            row["success"] = bool(row["passed"] == 1.0 and row["fell"] == 0.0)
+            row["success"] = bool(succeeded(row["passed"], row["fell"], row["timeout"]) == 1.0)
             rows.append({**row, **profile})
         if want:
             traces.extend(_split_traces(samples, want, env.low_dt, start, spec))
