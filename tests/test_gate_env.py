@@ -284,6 +284,20 @@ def test_fresh_critic_resume_keeps_the_actor_and_starts_the_critic_anew(low_ckpt
         train_high(str(low_ckpt), cfg, tiny_runner_cfg(), 1, log_root=str(tmp_path), fresh_critic=True)
 
 
+def test_eval_env_takes_the_command_mapping_the_policy_was_trained_with(low_ckpt, tmp_path):
+    from consjump.envs.gate_env import gate_env_config
+
+    cfg = small_cfg()
+    cfg.record_inner_trace = False
+    cfg.actions.offset, cfg.actions.v_x, cfg.decimation = (1.0, 0.1), (0.2, 2.0), 4
+    run = train_high(str(low_ckpt), cfg, tiny_runner_cfg(), 1, log_root=str(tmp_path), run_name="m")
+    restored = gate_env_config(3, "cpu", 7, os.path.join(run, "model_0.pt"))
+    assert (restored.actions.offset, restored.actions.v_x, restored.actions.w_z) == ((1.0, 0.1), (0.2, 2.0),
+                                                                                    (-1.57, 1.57))
+    assert restored.decimation == 4 and restored.low.sim.num_envs == 3 and not restored.gate_distance_obs
+    assert gate_env_config(3, "cpu", 7).actions.offset == (1.2, 0.0)  # no policy: the defaults
+
+
 def test_success_needs_the_post_passage_run_to_end_without_a_fall():
     from consjump.envs.gate_env import succeeded
 
@@ -293,7 +307,7 @@ def test_success_needs_the_post_passage_run_to_end_without_a_fall():
 
 
 def test_widened_checkpoint_acts_as_before_and_resumes_with_the_gate_distance(low_ckpt, tmp_path):
-    from consjump.envs.gate_env import recorded_gate_distance_obs
+    from consjump.envs.gate_env import gate_env_config
     from consjump.training import widen
 
     cfg = small_cfg()
@@ -316,8 +330,8 @@ def test_widened_checkpoint_acts_as_before_and_resumes_with_the_gate_distance(lo
     run2 = train_high(str(low_ckpt), cfg, tiny_runner_cfg(), 1, log_root=str(tmp_path), run_name="wide",
                       resume_from=str(wide))
     assert torch.load(os.path.join(run2, "model_1.pt"), weights_only=True)["iter"] == 1
-    assert recorded_gate_distance_obs(os.path.join(run2, "model_1.pt"))
-    assert not recorded_gate_distance_obs(os.path.join(run, "model_0.pt"))
+    assert gate_env_config(2, "cpu", 0, os.path.join(run2, "model_1.pt")).gate_distance_obs
+    assert not gate_env_config(2, "cpu", 0, os.path.join(run, "model_0.pt")).gate_distance_obs
     with pytest.raises(ValueError, match="'actor' observation size mismatch: checkpoint has 39"):
         widen.main([str(wide), str(tmp_path / "twice.pt")])
 

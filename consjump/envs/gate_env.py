@@ -115,22 +115,29 @@ def load_high_level_policy(path: str | os.PathLike, device: str | torch.device =
 
 def gate_env_config(num_envs: int, device: str, seed: int,
                     policy_checkpoint: str | os.PathLike | None = None) -> GateEnvConfig:
-    """The default gate env with num_envs worlds; given the gate policy that will run in it, its o_H takes the gate
-    distance if that policy's training's did."""
+    """The default gate env with num_envs worlds; given the gate policy that will run in it, with that policy's
+    interface as its training recorded it (restore_policy_interface)."""
     cfg = GateEnvConfig()
     cfg.low.sim.num_envs, cfg.low.sim.device, cfg.low.sim.seed = num_envs, device, seed
     if policy_checkpoint is not None:
-        cfg.gate_distance_obs = recorded_gate_distance_obs(policy_checkpoint)
+        restore_policy_interface(cfg, policy_checkpoint)
     return cfg
 
 
-def recorded_gate_distance_obs(checkpoint: str | os.PathLike) -> bool:
-    """Whether a gate policy was trained with the gate distance in o_H, as the run config beside it records; False
-    where none is recorded (SPEC's o_H; a TorchScript file alone, whose input size then tells)."""
+def restore_policy_interface(cfg: GateEnvConfig, checkpoint: str | os.PathLike) -> None:
+    """Set what a trained gate policy's inputs and outputs mean from the run config beside it: the gate distance in
+    o_H, the action limits and offset that turn its outputs into commands, and the low-level steps per action. An
+    env of defaults would otherwise feed the low level other commands than the policy learned to give. Where none
+    is recorded (a TorchScript file alone, whose input size then tells) the defaults stay: SPEC's o_H."""
     from consjump.training.runs import config_beside
 
     _, recorded = config_beside(checkpoint)
-    return bool(recorded.get("env", {}).get("gate_distance_obs", False))
+    env = recorded.get("env", {})
+    cfg.gate_distance_obs = bool(env.get("gate_distance_obs", False))
+    if "actions" in env:
+        cfg.actions = ActionLimitConfig(**{name: tuple(value) for name, value in env["actions"].items()})
+    if "decimation" in env:
+        cfg.decimation = int(env["decimation"])
 
 
 # -- the env ----------------------------------------------------------------------------------------------------
