@@ -3,8 +3,8 @@ against the Monte Carlo discounted returns that followed them, in the reward uni
 
 Session 14 (TRAINING.md) found the shipped gate critic predicting ~17,000 where the returns were ~1,000: the success
 end was a truncation, which rsl_rl bootstraps with gamma * V of the state before it, so every success raised its own
-target. A critic trained on other rewards than the env's default (the shipped one: rewards.scale 1.0) needs the same
-`--set` to be compared fairly.
+target. The returns are in the reward units the checkpoint's run config records (rewards.scale; 1.0 for runs from
+before that setting, the shipped one's included); `--set rewards.scale=...` overrides it.
 
 usage: python benchmarks/gate_critic_vs_returns.py [CHECKPOINT] [--low LOW] [--num-envs N] [--steps T] [--seed S]
        [--set SECTION.FIELD=VALUE ...]
@@ -26,6 +26,7 @@ from consjump.gate_cli import resolve_low_checkpoint
 from consjump.policy import load_low_level_policy
 from consjump.training.checkpoints import AtomicOnPolicyRunner
 from consjump.training.high_level import high_runner_cfg
+from consjump.training.runs import config_beside
 
 wp.config.quiet = True
 REPO = Path(__file__).resolve().parents[1]
@@ -52,13 +53,16 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE")
     args = p.parse_args()
-    cfg = apply_overrides(gate_env_config(args.num_envs, "cpu", args.seed, args.checkpoint), args.set)
+    cfg = gate_env_config(args.num_envs, "cpu", args.seed, args.checkpoint)
+    cfg.rewards.scale = config_beside(args.checkpoint)[1].get("env", {}).get("rewards", {}).get("scale", 1.0)
+    cfg = apply_overrides(cfg, args.set)
     low = resolve_low_checkpoint(args.checkpoint, args.low)
     env = GateEnv(cfg, load_low_level_policy(low, device=torch.device("cpu")))
     runner_cfg = high_runner_cfg()
     runner = AtomicOnPolicyRunner(env, runner_cfg, log_dir=None, device="cpu")
     runner.load(args.checkpoint, map_location="cpu")
     actor, critic = runner.alg.actor, runner.alg.critic
+    torch.manual_seed(args.seed)  # the rollout's action noise
     obs = env.get_observations()
     values, rewards, dones = [], [], []
     with torch.inference_mode():
