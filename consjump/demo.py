@@ -7,8 +7,8 @@ from pathlib import Path
 
 import torch
 
-from consjump.envs.gate_env import GateEnv, gate_env_config, load_high_level_policy, succeeded
-from consjump.evaluation.gate_suites import build_suite, first_episodes
+from consjump.envs.gate_env import GateEnv, gate_env_config, load_high_level_policy
+from consjump.evaluation.gate_suites import build_suite, episode_outcome, first_episodes
 from consjump.kernels import gate_events as ge
 from consjump.policy import load_low_level_policy, torch_device
 from consjump.rollout import ModelDescription, PolicyGroup, RolloutRecorder, event_mask, sim_step_arrays
@@ -62,13 +62,7 @@ def run_demo_episodes(low: str | Path, high: str | Path, gates: int = 4, device:
     env.on_inner_step = None
     if recorder is not None:
         recorder.rec.finish().save(out)
-    rows = []
-    for i in range(gates):
-        row = {name: float(stats[i, j]) for j, name in enumerate(env.stat_names)}
-        row["gate"] = spec.gates[i].tolist()
-        row["success"] = bool(succeeded(row["passed"], row["fell"], row["timeout"]) == 1.0)
-        rows.append(row)
-    return rows
+    return [{**episode_outcome(stats[i]), "gate": spec.gates[i].tolist()} for i in range(gates)]
 
 
 def print_rows(rows: list[dict]) -> None:

@@ -110,6 +110,13 @@ def first_episodes(env: GateEnv, policy, obs, after_step=None) -> tuple[torch.Te
     return stats, finished
 
 
+def episode_outcome(stats: torch.Tensor) -> dict:
+    """One episode's statistics (a row of first_episodes' stats, in STAT_NAMES order) by name, with its success."""
+    row = {name: float(value) for name, value in zip(STAT_NAMES, stats.tolist())}
+    row["success"] = bool(succeeded(row["passed"], row["fell"], row["timeout"]) == 1.0)
+    return row
+
+
 def run_suite(env: GateEnv, policy, spec: SuiteSpec) -> tuple[list[dict], list[dict]]:
     """Run every gate of the suite once, env.num_envs at a time; returns per-episode rows and the 50 Hz traces
     of the first TRACE_EPISODES episodes."""
@@ -135,11 +142,8 @@ def run_suite(env: GateEnv, policy, spec: SuiteSpec) -> tuple[list[dict], list[d
         if not bool(finished.all()):
             raise RuntimeError("an episode outlived the env's episode length: the time-out event did not fire")
         for i, profile in enumerate(approach.rows(count)):
-            row = {"suite": spec.name, "episode": start + i, "gate": spec.gates[start + i].tolist(),
-                   "shift_y": float(spec.shift_y[start + i])}
-            row.update({name: float(stats[i, j]) for j, name in enumerate(STAT_NAMES)})
-            row["success"] = bool(succeeded(row["passed"], row["fell"], row["timeout"]) == 1.0)
-            rows.append({**row, **profile})
+            rows.append({"suite": spec.name, "episode": start + i, "gate": spec.gates[start + i].tolist(),
+                         "shift_y": float(spec.shift_y[start + i]), **episode_outcome(stats[i]), **profile})
         if want:
             traces.extend(_split_traces(samples, want, env.low_dt, start, spec))
     return rows, traces
