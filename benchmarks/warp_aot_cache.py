@@ -1,0 +1,86 @@
+"""Build, on a machine without a GPU, the CUDA kernel cache that a device machine's training would otherwise compile.
+
+A fresh device machine spends 100 .. 200 s of its 30-minute budget compiling Warp kernels before the first training
+step (TRAINING.md). NVRTC ships inside warp-lang and needs no GPU, so this script runs one tiny CPU iteration of
+`consjump train high` and `consjump train low` (which loads every Warp module training uses, MuJoCo Warp's included),
+then compiles each loaded module for the given CUDA architecture into Warp's kernel cache, with the hash a CUDA load
+computes. `warp_cache.sh restore DIR` on the device machine unpacks the result; a module whose hash differs there (a
+device-dependent kernel) simply compiles as before.
+
+usage: WARP_CACHE_PATH=/tmp/aot python benchmarks/warp_aot_cache.py OUT_DIR [--arch 90] [--low CHECKPOINT]
+writes OUT_DIR/warp_cache.tgz.part-* (15 MiB each), holding only the CUDA binaries and their metadata."""
+
+from __future__ import annotations
+
+import argparse
+import io
+import tarfile
+import tempfile
+from pathlib import Path
+
+import warp as wp
+
+from consjump.cli import main as consjump_main
+
+REPO = Path(__file__).resolve().parents[1]
+PART_BYTES = 15 * 2**20  # $OUT takes files of <= 16 MiB
+
+
+def load_training_modules(low_checkpoint: str, log_root: str) -> list:
+    """The Warp modules one CPU iteration of each trainer loads."""
+    common = ["--device", "cpu", "--num-envs", "8", "--max-iterations", "1"]
+    consjump_main(["train", "high", *common, "--low", low_checkpoint, "--log-root", f"{log_root}/high"])
+    consjump_main(["train", "low", *common, "--log-root", f"{log_root}/low"])
+    from warp._src.context import user_modules
+
+    return [module for module in user_modules.values() if module.execs]
+
+
+def cuda_artifacts(cache_dir: Path, arch: int) -> list[Path]:
+    """The compiled binaries for `arch` and the metadata files beside them (not the CPU objects or the sources)."""
+    files = []
+    for binary in sorted(cache_dir.rglob(f"*.sm{arch}.cubin")):
+        files.append(binary)
+        files.extend(sorted(binary.parent.glob("*.meta")))
+    return files
+
+
+def pack(files: list[Path], root: Path, out_dir: Path) -> list[Path]:
+    """tar.gz of `files` (paths relative to root, as warp_cache.sh restore expects), split into PART_BYTES pieces."""
+    buffer = io.BytesIO()
+    with tarfile.open(fileobj=buffer, mode="w:gz") as tar:
+        for f in files:
+            tar.add(f, arcname=f.relative_to(root).as_posix())
+    data = buffer.getvalue()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for old in out_dir.glob("warp_cache.tgz.part-*"):
+        old.unlink()
+    parts = []
+    for i in range(0, len(data), PART_BYTES):
+        part = out_dir / f"warp_cache.tgz.part-{i // PART_BYTES:02d}"
+        part.write_bytes(data[i:i + PART_BYTES])
+        parts.append(part)
+    return parts
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("out_dir", type=Path)
+    p.add_argument("--arch", type=int, default=90, help="CUDA compute capability (90: H100 and H200)")
+    p.add_argument("--low", default=str(REPO / "checkpoints/low/policy.pt"), help="low level for `train high`")
+    args = p.parse_args()
+    wp.init()
+    cache_dir = Path(wp.config.kernel_cache_dir)
+    with tempfile.TemporaryDirectory() as runs:
+        modules = load_training_modules(args.low, runs)
+    for module in modules:
+        wp.compile_aot_module(module, arch=args.arch)
+    files = cuda_artifacts(cache_dir, args.arch)
+    parts = pack(files, cache_dir.parent, args.out_dir)
+    print(f"{len(modules)} modules compiled for sm_{args.arch}; {len(files)} files packed into "
+          f"{len(parts)} part(s) under {args.out_dir} ({sum(p.stat().st_size for p in parts) / 2**20:.1f} MiB)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
