@@ -20,6 +20,7 @@ from pathlib import Path
 
 import warp as wp
 
+from consjump.atomic import write_bytes
 from consjump.cli import main as consjump_main
 
 REPO = Path(__file__).resolve().parents[1]
@@ -58,7 +59,7 @@ def pack(files: list[Path], root: Path, out_dir: Path) -> list[Path]:
     parts = []
     for i in range(0, len(data), PART_BYTES):
         part = out_dir / f"warp_cache.tgz.part-{i // PART_BYTES:02d}"
-        part.write_bytes(data[i:i + PART_BYTES])
+        write_bytes(part, data[i:i + PART_BYTES])
         parts.append(part)
     return parts
 
