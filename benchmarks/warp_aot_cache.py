@@ -32,15 +32,15 @@ def load_training_modules(low_checkpoint: str, log_root: str) -> list:
     common = ["--device", "cpu", "--num-envs", "8", "--max-iterations", "1"]
     consjump_main(["train", "high", *common, "--low", low_checkpoint, "--log-root", f"{log_root}/high"])
     consjump_main(["train", "low", *common, "--log-root", f"{log_root}/low"])
-    from warp._src.context import user_modules
+    from warp._src.context import user_modules  # private: Warp lists the modules it has built nowhere else
 
     return [module for module in user_modules.values() if module.execs]
 
 
-def cuda_artifacts(cache_dir: Path, arch: int) -> list[Path]:
-    """The compiled binaries for `arch` and the metadata files beside them (not the CPU objects or the sources)."""
+def with_metadata(binaries: list[Path]) -> list[Path]:
+    """The compiled binaries and the metadata file a load reads beside each (not the CPU objects or the sources)."""
     files = []
-    for binary in sorted(cache_dir.rglob(f"*.sm{arch}.cubin")):
+    for binary in binaries:
         files.append(binary)
         files.extend(sorted(binary.parent.glob("*.meta")))
     return files
@@ -74,9 +74,9 @@ def main() -> int:
     cache_dir = Path(wp.config.kernel_cache_dir)
     with tempfile.TemporaryDirectory() as runs:
         modules = load_training_modules(args.low, runs)
-    for module in modules:
-        wp.compile_aot_module(module, arch=args.arch)
-    files = cuda_artifacts(cache_dir, args.arch)
+    binaries = [path for module in modules for path in wp.compile_aot_module(module, arch=args.arch)]
+    files = with_metadata(binaries)
+    # the cache folder is <WARP_CACHE_PATH>/<warp version>: the parts keep the version folder, as a restore expects
     parts = pack(files, cache_dir.parent, args.out_dir)
     print(f"{len(modules)} modules compiled for sm_{args.arch}; {len(files)} files packed into "
           f"{len(parts)} part(s) under {args.out_dir} ({sum(p.stat().st_size for p in parts) / 2**20:.1f} MiB)")
