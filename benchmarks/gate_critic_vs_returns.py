@@ -54,7 +54,11 @@ def main() -> None:
     p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE")
     args = p.parse_args()
     cfg = gate_env_config(args.num_envs, "cpu", args.seed, args.checkpoint)
-    cfg.rewards.scale = config_beside(args.checkpoint)[1].get("env", {}).get("rewards", {}).get("scale", 1.0)
+    config_path, recorded = config_beside(args.checkpoint)
+    cfg.rewards.scale = recorded.get("env", {}).get("rewards", {}).get("scale", 1.0)
+    scale_source = f"recorded in {config_path}" if config_path else "no run config beside it: 1.0 assumed"
+    if any(item.startswith("rewards.scale=") for item in args.set):
+        scale_source = "from --set"
     cfg = apply_overrides(cfg, args.set)
     low = resolve_low_checkpoint(args.checkpoint, args.low)
     env = GateEnv(cfg, load_low_level_policy(low, device=torch.device("cpu")))
@@ -74,8 +78,8 @@ def main() -> None:
     values, rewards, dones = (torch.stack(x).numpy() for x in (values, rewards, dones))
     returns, complete = discounted_returns(rewards, dones, runner_cfg["algorithm"]["gamma"])
     v, g = values[complete], returns[complete]
-    print(f"{args.checkpoint}: rewards.scale {cfg.rewards.scale}; {complete.sum()} of {complete.size} steps with "
-          f"their episode's end recorded ({int(dones.sum())} ends)")
+    print(f"{args.checkpoint}: rewards.scale {cfg.rewards.scale} ({scale_source}); {complete.sum()} of "
+          f"{complete.size} steps with their episode's end recorded ({int(dones.sum())} ends)")
     print(f"critic V:  mean {v.mean():10.2f}   5/50/95% {np.percentile(v, [5, 50, 95]).round(2)}")
     print(f"return G:  mean {g.mean():10.2f}   5/50/95% {np.percentile(g, [5, 50, 95]).round(2)}")
     print(f"mean |V - G| {np.abs(v - g).mean():.2f}; correlation {np.corrcoef(v, g)[0, 1]:.2f}")
