@@ -8,23 +8,23 @@ computes. `warp_cache.sh restore DIR` on the device machine unpacks the result; 
 device-dependent kernel) simply compiles as before.
 
 usage: WARP_CACHE_PATH=/tmp/aot python benchmarks/warp_aot_cache.py OUT_DIR [--arch 90] [--low CHECKPOINT]
-writes OUT_DIR/warp_cache.tgz.part-* (15 MiB each), holding only the CUDA binaries and their metadata."""
+writes OUT_DIR/warp_cache.tgz.part-* (`warp_cache.sh save`'s parts), holding only the CUDA binaries and their
+metadata."""
 
 from __future__ import annotations
 
 import argparse
-import io
-import tarfile
+import os
+import shutil
+import subprocess
 import tempfile
 from pathlib import Path
 
 import warp as wp
 
-from consjump.atomic import write_bytes
 from consjump.cli import main as consjump_main
 
 REPO = Path(__file__).resolve().parents[1]
-PART_BYTES = 15 * 2**20  # $OUT takes files of <= 16 MiB
 
 
 def load_training_modules(low_checkpoint: str, log_root: str) -> list:
@@ -47,21 +47,16 @@ def with_metadata(binaries: list[Path]) -> list[Path]:
 
 
 def pack(files: list[Path], root: Path, out_dir: Path) -> list[Path]:
-    """tar.gz of `files` (paths relative to root, as warp_cache.sh restore expects), split into PART_BYTES pieces."""
-    buffer = io.BytesIO()
-    with tarfile.open(fileobj=buffer, mode="w:gz") as tar:
+    """Copy `files` (paths relative to root kept) into a scratch cache folder and pack it with `warp_cache.sh save`,
+    so the parts have the one format `warp_cache.sh restore` reads."""
+    with tempfile.TemporaryDirectory() as scratch:
         for f in files:
-            tar.add(f, arcname=f.relative_to(root).as_posix())
-    data = buffer.getvalue()
-    out_dir.mkdir(parents=True, exist_ok=True)
-    for old in out_dir.glob("warp_cache.tgz.part-*"):
-        old.unlink()
-    parts = []
-    for i in range(0, len(data), PART_BYTES):
-        part = out_dir / f"warp_cache.tgz.part-{i // PART_BYTES:02d}"
-        write_bytes(part, data[i:i + PART_BYTES])
-        parts.append(part)
-    return parts
+            dest = Path(scratch) / f.relative_to(root)
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(f, dest)
+        subprocess.run(["bash", str(REPO / "benchmarks/warp_cache.sh"), "save", str(out_dir)],
+                       env={**os.environ, "WARP_CACHE_PATH": scratch}, check=True)
+    return sorted(out_dir.glob("warp_cache.tgz.part-*"))
 
 
 def main() -> int:

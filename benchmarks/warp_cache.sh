@@ -8,8 +8,10 @@ set -euo pipefail
 CACHE=${WARP_CACHE_PATH:?set WARP_CACHE_PATH (.device/env.sh does)}
 case "${1:-}" in
   save)
-    mkdir -p "$2" && rm -f "$2"/warp_cache.tgz.part-*
-    tar czf - -C "$CACHE" . | split -b 15M -d - "$2/warp_cache.tgz.part-"
+    # packed beside DIR's parts first: a failed save leaves the previous parts as they were
+    mkdir -p "$2" && staging=$(mktemp -d "$2/.save.XXXXXX") && trap 'rm -rf "$staging"' EXIT
+    tar czf - -C "$CACHE" . | split -b 15M -d - "$staging/warp_cache.tgz.part-"
+    rm -f "$2"/warp_cache.tgz.part-* && mv "$staging"/warp_cache.tgz.part-* "$2"/
     du -ch "$2"/warp_cache.tgz.part-* | tail -1 ;;
   restore)
     shopt -s nullglob; parts=("${2:?restore DIR}"/warp_cache.tgz.part-*)
