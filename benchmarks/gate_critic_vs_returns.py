@@ -20,7 +20,7 @@ import numpy as np
 import torch
 import warp as wp
 
-from consjump.config import apply_overrides
+from consjump.config import apply_overrides, parse_override
 from consjump.envs.gate_env import GateEnv, gate_env_config
 from consjump.gate_cli import resolve_low_checkpoint
 from consjump.policy import load_low_level_policy
@@ -57,7 +57,7 @@ def main() -> None:
     config_path, recorded = config_beside(args.checkpoint)
     cfg.rewards.scale = recorded.get("env", {}).get("rewards", {}).get("scale", 1.0)
     scale_source = f"recorded in {config_path}" if config_path else "no run config beside it: 1.0 assumed"
-    if any(item.startswith("rewards.scale=") for item in args.set):
+    if any(parse_override(item)[0] == ["rewards", "scale"] for item in args.set):
         scale_source = "from --set"
     cfg = apply_overrides(cfg, args.set)
     low = resolve_low_checkpoint(args.checkpoint, args.low)
