@@ -23,9 +23,10 @@ from pathlib import Path
 import numpy as np
 import warp as wp
 
-from bar_clearance import best_plane, sim_shape_points, world_points  # benchmarks/, beside this file
+from consjump.evaluation.clearance import best_plane, sim_shape_points, world_points
 from consjump.policy import load_low_level_policy
-from jump_limit import jump_env, lead_in_driver, rollout, schedule_actions
+
+from jump_limit import jump_env, lead_in_driver, rollout, schedule_actions  # benchmarks/, beside this file
 
 GATE_WIDTH = 2.0  # m: the inner side, so the side bars stay out of a straight run's reach
 

@@ -33,12 +33,11 @@ import warp as wp
 from consjump.atomic import write_json
 from consjump.config import LowLevelEnvConfig, as_dict
 from consjump.envs.low_level import LowLevelEnv
+from consjump.evaluation.clearance import cleared_edge, sim_shape_points, world_points
 from consjump.policy import load_low_level_policy
 from consjump.motions.rotations import quat_rotate
 from consjump.record import record_low_level
 from consjump.scenes import aliengo
-
-from bar_clearance import cleared_edge, sim_shape_points, world_points  # benchmarks/, beside this file
 
 wp.config.quiet = True
 wp.config.log_level = wp.LOG_WARNING

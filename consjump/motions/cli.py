@@ -23,7 +23,13 @@ def _list(args) -> int:
 
 
 def _validate(args) -> int:
-    reports = [validate_clip(c) for c in load_clips(args.path, args.seed)]
+    clips = load_clips(args.path, args.seed)
+    reports = [validate_clip(c) for c in clips]
+    if args.clearance:
+        from consjump.evaluation.clearance import clip_clearance
+
+        for c, r in zip(clips, reports):
+            r["bar_cleared"] = clip_clearance(c)[0]
     print(format_table(reports))
     return 1 if any(violations(r) for r in reports) else 0
 
@@ -78,6 +84,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         s.add_argument("path", nargs="?", help=lib_help)
         s.add_argument("--seed", type=int, default=0, help="seed of the built-in library")
         s.set_defaults(func=fn)
+    s.add_argument("--clearance", action="store_true",
+                   help="also the highest gate lower edge (m) each clip clears at the best-placed gate, bar depth "
+                        "0.06 m (consjump.evaluation.clearance)")
     s = sub.add_parser("synth", help="write the built-in library as .npz files")
     s.add_argument("--out", required=True)
     s.add_argument("--seed", type=int, default=0)

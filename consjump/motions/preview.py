@@ -72,26 +72,41 @@ def preview_png(clip: MotionClip, path: str | Path) -> Path:
     return write_bytes(path, buf.tobytes())
 
 
-def preview_rollout(clip: MotionClip, path: str | Path) -> Path:
-    """The clip as a one-world rollout, one step per frame. Body poses come from Newton's forward kinematics of
-    our model, evaluated for all frames at once (one world per frame)."""
+def generalized_state(clip: MotionClip) -> tuple[np.ndarray, np.ndarray]:
+    """Newton's joint_q (T, 19: root position, root quaternion xyzw, 12 joints) and joint_qd (T, 18) of each frame."""
+    q = np.concatenate([clip.root_pos, clip.root_quat, clip.joint_q], 1).astype(np.float32)
+    qd = np.concatenate([clip.root_lin_vel_world, clip.root_ang_vel_world, clip.joint_qd], 1).astype(np.float32)
+    return q, qd
+
+
+def clip_body_poses(clip: MotionClip):
+    """Our model's description and every body's pose (T, 1, B, 7) at each frame of the clip, from Newton's forward
+    kinematics of our model, evaluated for all frames at once (one world per frame)."""
     import warp as wp
 
     import newton
-    from consjump.rollout import ModelDescription, PolicyGroup, RolloutRecorder
+    from consjump.rollout import ModelDescription
     from consjump.scenes.builder import build_scene
 
     n = clip.num_frames
     model, layout = build_scene(n, with_gate=False, contact_gap=0.01, device="cpu")
-    q = np.concatenate([clip.root_pos, clip.root_quat, clip.joint_q], 1).astype(np.float32)
-    qd = np.concatenate([clip.root_lin_vel_world, clip.root_ang_vel_world, clip.joint_qd], 1).astype(np.float32)
+    q, qd = generalized_state(clip)
     state = model.state()
     newton.eval_fk(model, wp.array(q.ravel(), dtype=float), wp.array(qd.ravel(), dtype=float), state)
     body_q = state.body_q.numpy().reshape(n, 1, layout.bodies_per_world, 7)
-    rec = RolloutRecorder(ModelDescription.from_model(model, layout.bodies_per_world), 1, clip.frame_duration,
+    return ModelDescription.from_model(model, layout.bodies_per_world), body_q
+
+
+def preview_rollout(clip: MotionClip, path: str | Path) -> Path:
+    """The clip as a one-world rollout, one step per frame, its bodies placed by clip_body_poses."""
+    from consjump.rollout import PolicyGroup, RolloutRecorder
+
+    description, body_q = clip_body_poses(clip)
+    q, qd = generalized_state(clip)
+    rec = RolloutRecorder(description, 1, clip.frame_duration,
                           policies=[PolicyGroup(clip.name, [0], source="motion clip")])
     foot_contact = contacts(clip)
-    for t in range(n):
+    for t in range(clip.num_frames):
         rec.record_step(body_q=body_q[t], joint_q=q[t:t + 1], joint_qd=qd[t:t + 1],
                         foot_pos=clip.foot_pos_world[t:t + 1], foot_contact=foot_contact[t:t + 1])
     return rec.finish().save(path)

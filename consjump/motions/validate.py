@@ -98,9 +98,16 @@ def violations(report: dict) -> list[str]:
     return out
 
 
+def _bar(report: dict) -> str:
+    edge = report.get("bar_cleared", float("nan"))
+    return f"{edge:>7.3f}" if np.isfinite(edge) else f"{'-':>7}"
+
+
 def format_table(reports: list[dict]) -> str:
     head = (f"{'clip':<16}{'tags':<11}{'w':>4}{'dur s':>7}{'fps':>6}{'v m/s':>7}{'yaw r/s':>8}{'slip cm':>8}"
             f"{'pen mm':>7}{'lim':>5}{'flights s (max)':>17}{'g err':>7}  duty FL/FR/RL/RR  status")
+    bar = any("bar_cleared" in r for r in reports)
+    head = head.replace("  duty", f"{'bar m':>7}  duty") if bar else head
     lines = [head, "-" * len(head)]
     for r in reports:
         fl = r["flights"]
@@ -110,6 +117,7 @@ def format_table(reports: list[dict]) -> str:
         lines.append(
             f"{r['name'][:15]:<16}{r['tags'][:10]:<11}{r['weight']:>4.1f}{r['duration']:>7.2f}{r['fps']:>6.1f}"
             f"{r['speed']:>7.2f}{r['yaw_rate']:>8.2f}{r['slip'] * 100:>8.2f}{r['penetration'] * 1000:>7.1f}"
-            f"{r['limit_frames']:>5d}{flights:>17}{g:>7}  {'/'.join(f'{d:.2f}' for d in r['duty'])}"
+            f"{r['limit_frames']:>5d}{flights:>17}{g:>7}{_bar(r) if bar else ''}  "
+            f"{'/'.join(f'{d:.2f}' for d in r['duty'])}"
             f"  {'FAIL: ' + '; '.join(bad) if bad else 'ok'}")
     return "\n".join(lines)

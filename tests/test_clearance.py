@@ -1,0 +1,60 @@
+"""consjump.evaluation.clearance: the highest gate lower edge a run clears at the best-placed gate, against paths
+whose answer is known in closed form, and the built-in jumps' figure (CPU, no external data)."""
+
+import numpy as np
+import pytest
+
+from consjump.evaluation.clearance import PLANE_STEP_M, best_plane, cleared_edge, clip_clearance
+from consjump.motions import synth
+
+
+@pytest.fixture(scope="module")
+def default_library(tmp_path_factory):
+    mp = pytest.MonkeyPatch()
+    mp.setenv("CONSJUMP_CACHE", str(tmp_path_factory.mktemp("cache")))
+    yield synth.load_default_clips()
+    mp.undo()
+
+
+def test_tent_path_is_cleared_by_its_apex_minus_the_slope_over_half_the_bar():
+    # One point flies a tent z = h - s |x - xc| (piecewise linear, so the samples' segments are the path itself).
+    h, s, xc, depth = 0.5, 0.8, 1.0, 0.06
+    x = np.arange(0.0, 2.0 + 1e-9, 0.005)
+    z = h - s * np.abs(x - xc)
+    plane, edge, opening = best_plane(x[:, None], z[:, None], z[:, None] + 0.2, 0.5 * depth)
+    assert plane == pytest.approx(xc, abs=PLANE_STEP_M / 2)
+    assert edge == pytest.approx(h - s * depth / 2, abs=1e-9)
+    assert opening == pytest.approx(0.2 + s * depth / 2, abs=1e-9)
+
+
+def test_a_point_that_crosses_the_bar_between_two_samples_still_counts():
+    # A trunk point at 0.5 m and a foot at 0.1 m move together along x in steps of 0.2 m, over three times the
+    # bar's depth: without the segments between samples, a plane between two foot samples would see the trunk alone.
+    x = np.arange(0.0, 4.0 + 1e-9, 0.2)
+    points = np.stack([np.stack([x, 0 * x, np.full_like(x, 0.5)], -1), np.stack([x, 0 * x, np.full_like(x, 0.1)], -1)],
+                      1)
+    edge, opening = cleared_edge(points, np.zeros(2), points[:, 0], 0.06)
+    assert edge == pytest.approx(0.1)
+    assert opening == pytest.approx(0.4)
+
+
+def test_radii_lower_the_edge_and_a_run_shorter_than_two_samples_clears_nothing():
+    x = np.linspace(0.0, 1.0, 101)
+    points = np.stack([x, 0 * x, np.full_like(x, 0.3)], -1)[:, None]
+    edge, _ = cleared_edge(points, np.array([0.05]), points[:, 0], 0.06)
+    assert edge == pytest.approx(0.25)
+    assert cleared_edge(points[:1], np.array([0.05]), points[:1, 0], 0.06)[0] == -np.inf
+
+
+def test_motions_validate_prints_each_clips_cleared_edge(default_library, tmp_path, capsys):
+    from consjump.motions import cli
+
+    jump = next(c for c in default_library if c.name == "jump_2.2")
+    jump.save(tmp_path / "jump_2.2.npz")
+    assert cli.main(["validate", str(tmp_path), "--clearance"]) == 0
+    lines = capsys.readouterr().out.splitlines()  # Warp may print its kernel loads first
+    head, row = (next(line for line in lines if line.startswith(start)) for start in ("clip ", "jump_2.2 "))
+    assert "bar m  duty" in head
+    cells = row.split()
+    duty = next(i for i, cell in enumerate(cells) if cell.count("/") == 3)  # the bar column sits before the duty
+    assert float(cells[duty - 1]) == pytest.approx(clip_clearance(jump)[0], abs=5e-4)
