@@ -46,6 +46,17 @@ def test_radii_lower_the_edge_and_a_run_shorter_than_two_samples_clears_nothing(
     assert cleared_edge(points[:1], np.array([0.05]), points[:1, 0], 0.06)[0] == -np.inf
 
 
+def test_the_built_in_jumps_clear_the_highest_lower_edges_of_spec_gates(default_library):
+    # SPEC's gates have lower edges of 0.05 .. 0.40 m; the built-in jumps' reference must clear nearly all of them
+    # (TRAINING.md, session 18: the first version's jumps cleared 0.23 / 0.29 m), and a pace clears only its steps.
+    jumps = [c for c in default_library if "jump" in c.tags]
+    assert len(jumps) == 2
+    for clip in jumps:
+        assert clip_clearance(clip)[0] >= 0.39, clip.name
+    pace = next(c for c in default_library if c.name == "pace_1.2")
+    assert clip_clearance(pace)[0] < 0.1
+
+
 def test_motions_validate_prints_each_clips_cleared_edge(default_library, tmp_path, capsys):
     from consjump.motions import cli
 

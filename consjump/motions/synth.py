@@ -3,11 +3,11 @@
 Each clip is planned in the world: a base path (unicycle: constant speed and yaw rate), a base height and pitch
 given by cubic Hermite knots, and per-leg stance intervals. A stance foot sits on a foothold (the nominal foot
 position under the hip at mid-stance) and never moves; a swing foot travels between footholds on a minimum-jerk
-path with a sine lift. Wherever no foot is in stance the base height gets knots of a ballistic parabola
-(take-off and landing at the same height, vertical speed +-g T/2), and a cubic Hermite through those knots is that
-parabola exactly, so flights follow g by construction. Joint angles come from our DLS IK on the base-frame
-targets, so stance feet stay put up to the IK tolerance. Small per-clip variations (period, step height, base
-height) are drawn from a seeded generator: the same seed gives the same library.
+path with a sine lift above the line its hip would follow. Wherever no foot is in stance the base height gets
+knots of a ballistic parabola (take-off and landing at the same height, vertical speed +-g T/2), and a cubic Hermite
+through those knots is that parabola exactly, so flights follow g by construction. Joint angles come from our DLS
+IK on the base-frame targets, so stance feet stay put up to the IK tolerance. Small per-clip variations (period,
+step height, base height) are drawn from a seeded generator: the same seed gives the same library.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from consjump.scenes import aliengo
 
 G = 9.81
 FPS = 60.0
-SYNTH_VERSION = 1
+SYNTH_VERSION = 2
 JUMP_WEIGHT = 6.0
 # Nominal footholds relative to the base (heading frame): under the thigh joints.
 NOMINAL_FOOT_XY = np.stack([aliengo.HIP_OFFSETS[:, 0], aliengo.HIP_OFFSETS[:, 1] + aliengo.THIGH_OFFSET_Y], -1)
@@ -62,6 +62,9 @@ class Plan:
     yaw_rate: float
     stances: list[np.ndarray]
     height: float
+    # Base height at the take-off and touchdown of the clip's longest flight (None: `height`): a jump leaves the
+    # ground on extended legs, so its flight starts higher than the gait's base height.
+    launch_height: float | None = None
     z_anchors: list[tuple[float, float, float]] = field(default_factory=list)
     pitch_knots: list[tuple[float, float, float]] = field(default_factory=list)
     sway_period: float = 1.0
@@ -88,7 +91,11 @@ class Plan:
     def z_knots(self) -> np.ndarray:
         fl = self.flights()
         vz = 0.5 * G * (fl[:, 1] - fl[:, 0])
-        knots = [(a, self.height, v) for (a, _), v in zip(fl, vz)] + [(b, self.height, -v) for (_, b), v in zip(fl, vz)]
+        h = np.full(len(fl), self.height)
+        if self.launch_height is not None and len(fl):
+            h[np.argmax(fl[:, 1] - fl[:, 0])] = self.launch_height
+        knots = ([(a, hk, v) for (a, _), hk, v in zip(fl, h, vz)]
+                 + [(b, hk, -v) for (_, b), hk, v in zip(fl, h, vz)])
         for ta, _, _ in self.z_anchors:
             if ((fl[:, 0] < ta) & (ta < fl[:, 1])).any():
                 raise ValueError(f"{self.name}: z anchor at t={ta} lies inside a flight phase")
@@ -101,21 +108,23 @@ class Plan:
         """Root positions (N, 3) and orientations (N, 4) at times t."""
         x, y, yaw = self.planar(t)
         z = hermite(t, self.z_knots())
-        phase = 2 * np.pi * t / self.sway_period
-        pitch = self.pitch_amp * np.sin(phase)
-        if self.pitch_knots:
-            pitch = pitch + hermite(t, np.array(self.pitch_knots))
-        roll = self.roll_amp * np.sin(phase)
-        return np.stack([x, y, z], -1), rot.quat_from_euler_zyx(yaw, pitch, roll)
+        roll = self.roll_amp * np.sin(2 * np.pi * t / self.sway_period)
+        return np.stack([x, y, z], -1), rot.quat_from_euler_zyx(yaw, self.pitch(t), roll)
+
+    def pitch(self, t: np.ndarray) -> np.ndarray:
+        """Base pitch (rad, positive nose down) at times t: the sway plus the pitch knots."""
+        pitch = self.pitch_amp * np.sin(2 * np.pi * t / self.sway_period)
+        return pitch + hermite(t, np.array(self.pitch_knots)) if self.pitch_knots else pitch
 
     def feet(self, t: np.ndarray) -> np.ndarray:
         """World foot centres (N, 4, 3) at times t.
 
         A swing blends two minimum-jerk paths with weight sin^2(pi u): one fixed in the world (zero foot speed at
-        lift-off and touchdown) and one that moves with the hip (keeps long swings, the jump's, within reach)."""
+        lift-off and touchdown) and one that moves with the hip (keeps long swings, the jump's, within reach). Its
+        height adds a sine lift to how far its hip has risen above the line from the hip's height at lift-off to
+        its height at touchdown, so a leg tucks under a hip that the flight and the pitch carry up."""
         zb_knots = self.z_knots()
         out = np.empty(t.shape + (4, 3))
-        zb = hermite(t, zb_knots)
         bx, by, byaw = self.planar(t)
         for leg, st in enumerate(self.stances):
             td, lo, lift = st[:, 0], st[:, 1], st[:, 2]
@@ -134,11 +143,15 @@ class Plan:
             moving = np.stack([bx + c * rel[:, 0] - sn * rel[:, 1], by + sn * rel[:, 0] + c * rel[:, 1]], -1)
             b = (np.sin(np.pi * u) ** 2)[:, None]
             xy = (1 - b) * world + b * moving
-            line = hermite(lo[i], zb_knots) + (hermite(td[i + 1], zb_knots) - hermite(lo[i], zb_knots)) * u
-            tuck = np.maximum(0.0, zb - line)
+            z_lo, z_td = self._hip_z(lo[i], leg, zb_knots), self._hip_z(td[i + 1], leg, zb_knots)
+            tuck = np.maximum(0.0, self._hip_z(t, leg, zb_knots) - (z_lo + (z_td - z_lo) * u))
             out[:, leg, :2] = np.where(swing[:, None], xy, hold[i])
             out[:, leg, 2] = aliengo.FOOT_RADIUS + np.where(swing, lift[i] * np.sin(np.pi * u) + tuck, 0.0)
         return out
+
+    def _hip_z(self, t: np.ndarray, leg: int, zb_knots: np.ndarray) -> np.ndarray:
+        """Height of a leg's hip at times t (base height, and the pitch's lever on the hip's forward offset)."""
+        return hermite(t, zb_knots) - np.sin(self.pitch(t)) * aliengo.HIP_OFFSETS[leg, 0]
 
     def _footholds(self, leg: int, td: np.ndarray, lo: np.ndarray) -> np.ndarray:
         x, y, yaw = self.planar(0.5 * (td + lo))
@@ -170,9 +183,14 @@ def gait_plan(name, offsets, speed, yaw_rate, period, duty, cycles, height, lift
                 sway_period=period, roll_amp=roll, pitch_amp=pitch, tags=tags)
 
 
-def jump_plan(name: str, speed: float, flight: float, height: float, lift: float, tuck: float) -> Plan:
+def jump_plan(name: str, speed: float, flight: float, height: float, lift: float, tuck: float, launch_height: float,
+              pitch_off: float, pitch_land: float) -> Plan:
     """Pace approach, front legs lift first, rear-leg push-off, ballistic tucked flight, front-leg landing, then
-    rear landing into a bound at the same speed. Times below are the per-leg touchdown / lift-off plan."""
+    rear landing into a bound at the same speed. Times below are the per-leg touchdown / lift-off plan.
+
+    The flight clears a gate's lower bar as the dog's jumps do (../shared/data, jump01 .. 04): take-off on extended
+    legs (launch_height), nose up at take-off (pitch_off, rad, negative) and down at landing (pitch_land), so each
+    leg pair passes the bar while the pitch holds its hips high, with the swing lifted `tuck` more than a step."""
     pace_t = 0.34
     approach = [s[s[:, 0] < 2 * pace_t - 0.1] for s in periodic_stances(PACE, 0.54, pace_t, 0.0, 2 * pace_t, lift)]
     t0 = 2 * pace_t
@@ -189,10 +207,10 @@ def jump_plan(name: str, speed: float, flight: float, height: float, lift: float
     stances = [np.concatenate([approach[leg], [[*gather[leg], lift + tuck], [*landing[leg], lift]], bound[leg]])
                for leg in range(4)]
     t_crouch = t0 + 0.08 * k
-    rate = 0.25 / flight
+    rate = (pitch_land - pitch_off) / flight
     return Plan(name=name, duration=t_b + 2 * bound_t, speed=speed, yaw_rate=0.0, stances=stances, height=height,
-                z_anchors=[(0.0, height, 0.0), (t_crouch, height, 0.0)],
-                pitch_knots=[(t_crouch, 0.0, 0.0), (t_off, -0.15, rate), (t_land, 0.10, rate),
+                launch_height=launch_height, z_anchors=[(0.0, height, 0.0), (t_crouch, height, 0.0)],
+                pitch_knots=[(t_crouch, 0.0, 0.0), (t_off, pitch_off, rate), (t_land, pitch_land, rate),
                              (t_land + 0.35, 0.0, 0.0)],
                 tags=("jump",), weight=JUMP_WEIGHT)
 
@@ -214,7 +232,7 @@ def default_plans(seed: int = 0) -> list[Plan]:
         plans.append(gait_plan(f"bound_{v:.1f}", BOUND, v, 0.0, j(period), duty, 5, j(0.34), j(0.08),
                                ("canter",), pitch=0.05))
     for v, flight in ((1.8, 0.42), (2.2, 0.44)):
-        plans.append(jump_plan(f"jump_{v:.1f}", v, flight, j(0.34), j(0.08), 0.04))
+        plans.append(jump_plan(f"jump_{v:.1f}", v, flight, j(0.34), j(0.08), 0.10, j(0.44), -0.45, 0.50))
     for side, sign in (("left", 1.0), ("right", -1.0)):
         for w in (1.0, 1.5):
             plans.append(gait_plan(f"turn_{side}_{w:.1f}", PACE, 0.6, sign * w, j(0.45), 0.58, 5, j(0.34),
