@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from consjump.cli import main
+from consjump.motions import synth
 from consjump.training.checkpoints import load_checkpoint
 
 
@@ -28,7 +29,8 @@ def test_run_folder_has_checkpoints_config_and_events(first_run):
     assert "config.json" in names and "model_1.pt" in names
     assert any(n.startswith("events.out.tfevents") for n in names)
     cfg = json.load(open(os.path.join(run, "config.json")))
-    assert cfg["env"]["sim"]["num_envs"] == 8 and cfg["motions"] == "built-in"
+    assert cfg["env"]["sim"]["num_envs"] == 8
+    assert cfg["motions"] == f"built-in, synthesis version {synth.SYNTH_VERSION}, seed {cfg['env']['sim']['seed']}"
     assert "jump_2.2" in cfg["motion_clips"]
     assert cfg["runner"]["algorithm"]["amp_cfg"]["style_reward_coef"] == cfg["env"]["rewards"]["style_ratio"] == 0.3
     ckpt = load_checkpoint(os.path.join(run, "model_1.pt"), {"actor": 45, "critic": 48, "amp": 43})

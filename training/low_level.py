@@ -13,6 +13,7 @@ import torch
 from consjump.config import LowLevelEnvConfig, apply_overrides
 from consjump.envs.low_level import LowLevelEnv
 from consjump.motions import MotionLibrary
+from consjump.motions.synth import SYNTH_VERSION
 from consjump.training.amp import amp_runner_cfg
 from consjump.training.checkpoints import AtomicOnPolicyRunner
 from consjump.training.runs import (add_common_train_args, apply_runner_overrides, launch_ranks, learn,
@@ -46,12 +47,13 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
     torch.manual_seed(env_cfg.sim.seed)
     env = LowLevelEnv(env_cfg)
     library = MotionLibrary.load(motions, device=env.device, seed=env_cfg.sim.seed)
+    source = motions or f"built-in, synthesis version {SYNTH_VERSION}, seed {env_cfg.sim.seed}"
     env.set_reference_init(library.sample_frames, reference_init, seed=env_cfg.sim.seed)
     runner_cfg = copy.deepcopy(runner_cfg)
     # a_S lives in the env config with a_T and a_R; the env returns a_T task + a_R regularisation, AMPPPO adds it
     runner_cfg["algorithm"]["amp_cfg"]["style_reward_coef"] = env_cfg.rewards.style_ratio
     run_dir = start_run_dir(log_root, run_name,
-                            {"env": dataclasses.asdict(env_cfg), "runner": runner_cfg, "motions": motions or "built-in",
+                            {"env": dataclasses.asdict(env_cfg), "runner": runner_cfg, "motions": source,
                              "motion_clips": library.names, "reference_init": reference_init,
                              "resumed_from": resume_from, "reset_action_std": action_std,
                              "max_iterations": iterations})
