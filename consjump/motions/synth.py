@@ -232,7 +232,8 @@ def default_plans(seed: int = 0) -> list[Plan]:
         plans.append(gait_plan(f"bound_{v:.1f}", BOUND, v, 0.0, j(period), duty, 5, j(0.34), j(0.08),
                                ("canter",), pitch=0.05))
     for v, flight in ((1.8, 0.42), (2.2, 0.44)):
-        plans.append(jump_plan(f"jump_{v:.1f}", v, flight, j(0.34), j(0.08), 0.10, j(0.44), -0.45, 0.50))
+        height = j(0.34)  # drawn in the order of synthesis version 1, so the clips after the jumps are unchanged
+        plans.append(jump_plan(f"jump_{v:.1f}", v, flight, height, j(0.08), 0.10, height + 0.10, -0.45, 0.50))
     for side, sign in (("left", 1.0), ("right", -1.0)):
         for w in (1.0, 1.5):
             plans.append(gait_plan(f"turn_{side}_{w:.1f}", PACE, 0.6, sign * w, j(0.45), 0.58, 5, j(0.34),
