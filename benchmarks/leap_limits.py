@@ -36,18 +36,34 @@ def no_load_speed_scale(rollout, path: str) -> float:
     return float(actuator["no_load_speed_scale"])
 
 
-def flights(airborne: np.ndarray, base_z: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Durations (s) and base rises (m) of the all-airborne runs (T, W) that start after step 0 and end in the
-    recording; the rise is measured from the stance step before take-off."""
-    durations, rises = [], []
+def flight_runs(airborne: np.ndarray) -> list[tuple[int, int, int]]:
+    """(world, first step, step after the last) of the all-airborne runs (T, W) that start after step 0 and end in
+    the recording."""
+    runs = []
     for w in range(airborne.shape[1]):
         a = np.concatenate([[False], airborne[:, w], [False]]).astype(np.int8)
         starts, ends = np.flatnonzero(np.diff(a) == 1), np.flatnonzero(np.diff(a) == -1)
-        for s, e in zip(starts, ends):
-            if s > 0 and e < airborne.shape[0]:
-                durations.append((e - s) * dt)
-                rises.append(base_z[s:e, w].max() - base_z[s - 1, w])
-    return np.array(durations), np.array(rises)
+        runs += [(w, s, e) for s, e in zip(starts, ends) if s > 0 and e < airborne.shape[0]]
+    return runs
+
+
+def flights(airborne: np.ndarray, base_z: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Durations (s) and base rises (m) of the flight_runs; the rise is measured from the stance step before
+    take-off."""
+    runs = flight_runs(airborne)
+    return (np.array([(e - s) * dt for _, s, e in runs]),
+            np.array([base_z[s:e, w].max() - base_z[s - 1, w] for w, s, e in runs]))
+
+
+def flight_posture(airborne: np.ndarray, joint_q: np.ndarray) -> np.ndarray:
+    """Per flight_run: the trunk's most nose-up and most nose-down pitch (rad, positive nose down) and the front and
+    rear calves' deepest fold (rad, the most negative calf angle) while airborne: (F, 4). The paper's leap pitches
+    the trunk over the bar and folds the rear calves past 140 deg (-2.44 rad)."""
+    qx, qy, qz, qw = np.moveaxis(joint_q[..., 3:7], -1, 0)
+    pitch = np.arcsin(np.clip(2.0 * (qw * qy - qz * qx), -1.0, 1.0))
+    calf = joint_q[..., 7:][..., 2::3]  # FL, FR, RL, RR
+    return np.array([(pitch[s:e, w].min(), pitch[s:e, w].max(), calf[s:e, w, :2].min(), calf[s:e, w, 2:].min())
+                     for w, s, e in flight_runs(airborne)]).reshape(-1, 4)
 
 
 def report(path: str, skip_s: float) -> None:
@@ -70,6 +86,10 @@ def report(path: str, skip_s: float) -> None:
     if len(durations):
         print(f"  {len(durations)} flights: mean {durations.mean():.3f} s, longest {durations.max():.2f} s; "
               f"base rise {rises.mean():.3f} m (max {rises.max():.3f})")
+        posture = flight_posture(airborne, a["joint_q"][k:])
+        print(f"  in flight, mean over flights: trunk pitch {posture[:, 0].mean():+.2f} .. {posture[:, 1].mean():+.2f}"
+              f" rad; deepest calf fold front {posture[:, 2].mean():.2f}, rear {posture[:, 3].mean():.2f} rad "
+              f"(rear's deepest of all {posture[:, 3].min():.2f})")
     print(f"  stance steps with some joint on the torque-speed line: {on_line.any(-1)[stance].mean():.1%}; in the "
           f"last {PRE_TAKE_OFF_S} s before {int(take_off.sum())} take-offs: {on_line.any(-1)[before].mean():.1%}")
     for j, name in enumerate(aliengo.JOINT_KINDS):
