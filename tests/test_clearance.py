@@ -61,11 +61,17 @@ def test_motions_validate_prints_each_clips_cleared_edge(default_library, tmp_pa
     from consjump.motions import cli
 
     jump = next(c for c in default_library if c.name == "jump_2.2")
-    jump.save(tmp_path / "jump_2.2.npz")
+    for name in ("jump_2.2", "turn_left_1.5"):
+        next(c for c in default_library if c.name == name).save(tmp_path / f"{name}.npz")
     assert cli.main(["validate", str(tmp_path), "--clearance"]) == 0
     lines = capsys.readouterr().out.splitlines()  # Warp may print its kernel loads first
-    head, row = (next(line for line in lines if line.startswith(start)) for start in ("clip ", "jump_2.2 "))
+    head, jump_row, turn_row = (next(line for line in lines if line.startswith(start))
+                                for start in ("clip ", "jump_2.2 ", "turn_left_1.5 "))
     assert "bar m  duty" in head
-    cells = row.split()
-    duty = next(i for i, cell in enumerate(cells) if cell.count("/") == 3)  # the bar column sits before the duty
-    assert float(cells[duty - 1]) == pytest.approx(clip_clearance(jump)[0], abs=5e-4)
+
+    def bar_cell(row):  # the bar column sits before the duty's four shares
+        cells = row.split()
+        return cells[next(i for i, cell in enumerate(cells) if cell.count("/") == 3) - 1]
+
+    assert float(bar_cell(jump_row)) == pytest.approx(clip_clearance(jump)[0], abs=5e-4)
+    assert bar_cell(turn_row) == "-"  # a turning run is not the straight run the analysis assumes

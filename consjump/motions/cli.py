@@ -14,6 +14,8 @@ from consjump.motions.preview import preview_png, preview_rollout
 from consjump.motions.retarget import FRAME_DURATION, retarget_file
 from consjump.motions.validate import format_table, validate_clip, violations
 
+STRAIGHT_YAW_RATE = 0.5  # rad/s: the dog's jumps turn at up to 0.39, the built-in turns at 1.0 and 1.5
+
 
 def _list(args) -> int:
     for c in load_clips(args.path, args.seed):
@@ -25,11 +27,11 @@ def _list(args) -> int:
 def _validate(args) -> int:
     clips = load_clips(args.path, args.seed)
     reports = [validate_clip(c) for c in clips]
-    if args.clearance:
+    if args.clearance:  # the analysis takes a run as straight: turning clips get none
         from consjump.evaluation.clearance import clip_clearance
 
         for c, r in zip(clips, reports):
-            r["bar_cleared"] = clip_clearance(c)[0]
+            r["bar_cleared"] = clip_clearance(c)[0] if abs(r["yaw_rate"]) <= STRAIGHT_YAW_RATE else float("nan")
     print(format_table(reports))
     return 1 if any(violations(r) for r in reports) else 0
 
@@ -86,7 +88,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         s.set_defaults(func=fn)
     s.add_argument("--clearance", action="store_true",
                    help="also the highest gate lower edge (m) each clip clears at the best-placed gate, bar depth "
-                        "0.06 m (consjump.evaluation.clearance)")
+                        f"0.06 m (consjump.evaluation.clearance); '-' for clips turning faster than "
+                        f"{STRAIGHT_YAW_RATE} rad/s")
     s = sub.add_parser("synth", help="write the built-in library as .npz files")
     s.add_argument("--out", required=True)
     s.add_argument("--seed", type=int, default=0)

@@ -4,6 +4,7 @@ heights, foot paths and joint angles drawn with OpenCV."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
@@ -12,6 +13,9 @@ from consjump.atomic import write_bytes
 from consjump.motions.clip import MotionClip
 from consjump.motions.validate import contacts
 from consjump.scenes import aliengo
+
+if TYPE_CHECKING:
+    from consjump.rollout import ModelDescription
 
 COLOURS = ((40, 40, 220), (40, 160, 40), (220, 120, 30), (160, 40, 160))  # BGR per leg FL, FR, RL, RR
 PANEL_W, PANEL_H, MARGIN = 900, 220, 50
@@ -79,7 +83,7 @@ def generalized_state(clip: MotionClip) -> tuple[np.ndarray, np.ndarray]:
     return q, qd
 
 
-def clip_body_poses(clip: MotionClip):
+def clip_body_poses(clip: MotionClip) -> tuple[ModelDescription, np.ndarray]:
     """Our model's description and every body's pose (T, 1, B, 7) at each frame of the clip, from Newton's forward
     kinematics of our model, evaluated for all frames at once (one world per frame)."""
     import warp as wp
