@@ -210,9 +210,7 @@ def search(args) -> dict:
         fast = np.flatnonzero(valid & (np.nan_to_num(speed, nan=-np.inf) >= min_speed))
         i = fast[np.argmax(value[fast])] if len(fast) else None
         if i is not None and value[i] > best["score"]:
-            lo, hi = aliengo.motor_torque_bounds(out["qd"][start:, i], args.no_load_speed_scale)
-            tau = out["tau"][start:, i]
-            on_line = ((tau >= 0.98 * hi) & (hi > 0)) | ((tau <= 0.98 * lo) & (lo < 0))
+            on_line = aliengo.on_torque_line(out["tau"][start:, i], out["qd"][start:, i], args.no_load_speed_scale)
             best = {"score": float(value[i]), "flight_s": float(duration[i]), "rise": float(rise[i]),
                     "speed": float(speed[i]), "edge": float(edge[i]), "params": params[i].copy(), "generation": gen,
                     "steps_on_line": int(on_line.any(-1).sum())}

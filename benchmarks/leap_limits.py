@@ -4,7 +4,7 @@ Reads rollouts written by `consjump record` (one policy, a fixed command) and pr
 forward speed, the share of steps with all feet airborne, the flights (runs of all-airborne steps that end in the
 recording: count, mean and longest, 20 ms resolution), the base's rise from the last stance step to its highest point
 in each flight, and the share of stance steps on which the motor gives the torque its line allows (|tau| >= 98% of the
-bound at that joint speed: consjump.kernels.actuator.apply_torque), per joint kind, over all stance steps and over the
+bound at that joint speed: consjump.scenes.aliengo.on_torque_line), per joint kind, over all stance steps and over the
 last 0.1 s before each take-off. The gate needs a longer flight (TRAINING.md, session 11); if the take-off already runs
 on the line, a reward cannot buy one without a different take-off (TRAINING.md, session 12).
 
@@ -23,7 +23,6 @@ import numpy as np
 from consjump.rollout import load_rollout
 from consjump.scenes import aliengo
 
-ON_LINE = 0.98  # share of the torque bound that counts as on the line
 PRE_TAKE_OFF_S = 0.1
 
 
@@ -74,8 +73,7 @@ def report(path: str, skip_s: float) -> None:
     contact = a["foot_contact"][k:] > 0.5
     tau, qd = a["torques"][k:], a["joint_qd"][k:, :, 6:]
     stance, airborne = contact.any(-1), ~contact.any(-1)
-    lo, hi = aliengo.motor_torque_bounds(qd, scale)
-    on_line = ((tau >= ON_LINE * hi) & (hi > 0)) | ((tau <= ON_LINE * lo) & (lo < 0))
+    on_line = aliengo.on_torque_line(tau, qd, scale)
     take_off = np.zeros_like(stance)
     take_off[:-1] = stance[:-1] & airborne[1:]
     before = np.zeros_like(stance)

@@ -48,6 +48,14 @@ def motor_torque_bounds(joint_qd: np.ndarray, no_load_speed_scale: float = 1.0) 
     return (np.clip(TORQUE_LIMITS * (-1 - speed), -TORQUE_LIMITS, 0),
             np.clip(TORQUE_LIMITS * (1 - speed), 0, TORQUE_LIMITS))
 
+
+def on_torque_line(torques: np.ndarray, joint_qd: np.ndarray, no_load_speed_scale: float = 1.0,
+                   share: float = 0.98) -> np.ndarray:
+    """(..., 12) bool: the motor gives at least `share` of the torque its line allows at that joint speed, in the
+    direction it allows any (the take-off analyses of benchmarks/leap_limits.py and jump_limit.py)."""
+    lo, hi = motor_torque_bounds(joint_qd, no_load_speed_scale)
+    return ((torques >= share * hi) & (hi > 0)) | ((torques <= share * lo) & (lo < 0))
+
 # Nominal standing pose: the action is an offset from it (hip 0, thigh 0.8 front / 1.0 rear, calf -1.5).
 NOMINAL_Q = np.array([0.0, 0.8, -1.5, 0.0, 0.8, -1.5, 0.0, 1.0, -1.5, 0.0, 1.0, -1.5])
 DEFAULT_KP = 40.0

@@ -63,6 +63,16 @@ def test_motor_torque_bounds_on_the_dc_line_analytically():
     np.testing.assert_allclose(lo[0], -peak)
 
 
+def test_on_torque_line_marks_torques_at_the_bound_in_its_direction():
+    peak, v0 = aliengo.TORQUE_LIMITS, aliengo.VELOCITY_LIMITS
+    qd = np.stack([0 * v0, 0.5 * v0, 0.5 * v0, 0.5 * v0, v0])
+    tau = np.stack([peak, 0.5 * peak, 0.45 * peak, -peak, 0 * peak])  # at rest, on it, below it, braking, no-load
+    line = aliengo.on_torque_line(tau, qd)
+    np.testing.assert_array_equal(line.all(-1), [True, True, False, True, False])
+    np.testing.assert_array_equal(aliengo.on_torque_line(0.97 * tau, qd).all(-1), [False] * 5)
+    assert aliengo.on_torque_line(0.97 * tau, qd, share=0.96)[:2].all()
+
+
 def test_latch_targets_shifts_and_scales(rng):
     a = rng.normal(size=(N, 12)).astype(np.float32)
     prev, new = wp.zeros((N, 12), dtype=float, device=DEV), arr(rng.normal(size=(N, 12)).astype(np.float32))
