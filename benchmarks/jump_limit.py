@@ -35,7 +35,7 @@ from consjump.config import LowLevelEnvConfig, as_dict
 from consjump.envs.low_level import LowLevelEnv
 from consjump.evaluation.clearance import cleared_edge, sim_shape_points, world_points
 from consjump.policy import load_low_level_policy
-from consjump.motions.rotations import quat_rotate
+from consjump.motions.rotations import pitch_of
 from consjump.record import record_low_level
 from consjump.scenes import aliengo
 
@@ -138,8 +138,7 @@ def jump_clearance(body_q: np.ndarray, geometry, start: int, settled: np.ndarray
     edge = np.full(len(settled), np.nan)
     for w in np.flatnonzero(settled > 0):
         poses = body_q[start:settled[w] + 1, w]
-        nose = quat_rotate(poses[:, 0, 3:], np.array([1.0, 0.0, 0.0]))  # the trunk's forward axis
-        if np.degrees(np.abs(np.arcsin(np.clip(nose[:, 2], -1.0, 1.0)))).max() > max_pitch_deg:
+        if np.degrees(np.abs(pitch_of(poses[:, 0, 3:]))).max() > max_pitch_deg:
             continue
         base = poses[:, 0, :3]
         e = cleared_edge(world_points(poses, local, bodies), radii, base, thickness)[0]

@@ -20,6 +20,7 @@ import argparse
 
 import numpy as np
 
+from consjump.motions.rotations import pitch_of
 from consjump.rollout import load_rollout
 from consjump.scenes import aliengo
 
@@ -58,8 +59,7 @@ def flight_posture(airborne: np.ndarray, joint_q: np.ndarray) -> np.ndarray:
     """Per flight_run: the trunk's most nose-up and most nose-down pitch (rad, positive nose down) and the front and
     rear calves' deepest fold (rad, the most negative calf angle) while airborne: (F, 4). The paper's leap pitches
     the trunk over the bar and folds the rear calves past 140 deg (-2.44 rad)."""
-    qx, qy, qz, qw = np.moveaxis(joint_q[..., 3:7], -1, 0)
-    pitch = np.arcsin(np.clip(2.0 * (qw * qy - qz * qx), -1.0, 1.0))
+    pitch = pitch_of(joint_q[..., 3:7])
     calf = joint_q[..., 7:][..., 2::3]  # FL, FR, RL, RR
     return np.array([(pitch[s:e, w].min(), pitch[s:e, w].max(), calf[s:e, w, :2].min(), calf[s:e, w, 2:].min())
                      for w, s, e in flight_runs(airborne)]).reshape(-1, 4)

@@ -10,6 +10,7 @@ from scipy.spatial.transform import Rotation
 from consjump import amp_state
 from consjump.kinematics import foot_positions_base
 from consjump.motions import ik
+from consjump.motions import rotations as rot
 from consjump.motions.clip import MotionClip, MotionFormatError, load_clip
 from consjump.motions.importers import import_file
 from consjump.motions.library import MotionLibrary
@@ -142,6 +143,14 @@ def test_failed_save_leaves_nothing(tmp_path, monkeypatch):
     with pytest.raises(OSError, match="disk full"):
         clip.save(path)
     assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["ok.npz"]
+
+
+def test_pitch_of_recovers_the_euler_pitch_whatever_the_yaw_and_roll():
+    rng = np.random.default_rng(0)
+    yaw, pitch, roll = rng.uniform(-3.1, 3.1, 50), rng.uniform(-1.5, 1.5, 50), rng.uniform(-1.0, 1.0, 50)
+    np.testing.assert_allclose(rot.pitch_of(rot.quat_from_euler_zyx(yaw, pitch, roll)), pitch, atol=1e-9)
+    nose_down = rot.quat_from_euler_zyx(0.0, 0.3, 0.0)  # positive pitch: the x axis points below the horizon
+    assert rot.quat_rotate(nose_down, np.array([1.0, 0.0, 0.0]))[2] < 0 < rot.pitch_of(nose_down)
 
 
 def test_ik_recovers_poses_within_limits():

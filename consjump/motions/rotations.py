@@ -101,6 +101,12 @@ def yaw_of(q: np.ndarray) -> np.ndarray:
     return np.arctan2(fwd[..., 1], fwd[..., 0])
 
 
+def pitch_of(q: np.ndarray) -> np.ndarray:
+    """Pitch angle (positive nose down, as quat_from_euler_zyx): how far the body x axis points below the ground."""
+    fwd = quat_rotate(q, np.broadcast_to([1.0, 0.0, 0.0], np.shape(q)[:-1] + (3,)))
+    return -np.arcsin(np.clip(fwd[..., 2], -1.0, 1.0))
+
+
 def slerp(q0: np.ndarray, q1: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """Spherical interpolation along the shorter arc; alpha broadcasts against the leading axes."""
     q0, q1 = np.asarray(q0, dtype=np.float64), np.asarray(q1, dtype=np.float64)
