@@ -5,15 +5,6 @@ import numpy as np
 import pytest
 
 from consjump.evaluation.clearance import PLANE_STEP_M, best_plane, cleared_edge, clip_clearance
-from consjump.motions import synth
-
-
-@pytest.fixture(scope="module")
-def default_library(tmp_path_factory):
-    mp = pytest.MonkeyPatch()
-    mp.setenv("CONSJUMP_CACHE", str(tmp_path_factory.mktemp("cache")))
-    yield synth.load_default_clips()
-    mp.undo()
 
 
 def test_tent_path_is_cleared_by_its_apex_minus_the_slope_over_half_the_bar():
@@ -46,23 +37,23 @@ def test_radii_lower_the_edge_and_a_run_shorter_than_two_samples_clears_nothing(
     assert cleared_edge(points[:1], np.array([0.05]), points[:1, 0], 0.06)[0] == -np.inf
 
 
-def test_the_built_in_jumps_clear_the_highest_lower_edges_of_spec_gates(default_library):
+def test_the_built_in_jumps_clear_the_highest_lower_edges_of_spec_gates(default_clips):
     # SPEC's gates have lower edges of 0.05 .. 0.40 m; the built-in jumps' reference must clear nearly all of them
     # (TRAINING.md, session 18: the first version's jumps cleared 0.23 / 0.29 m), and a pace clears only its steps.
-    jumps = [c for c in default_library if "jump" in c.tags]
+    jumps = [c for c in default_clips.clips if "jump" in c.tags]
     assert len(jumps) == 2
     for clip in jumps:
         assert clip_clearance(clip)[0] >= 0.39, clip.name
-    pace = next(c for c in default_library if c.name == "pace_1.2")
+    pace = next(c for c in default_clips.clips if c.name == "pace_1.2")
     assert clip_clearance(pace)[0] < 0.1
 
 
-def test_motions_validate_prints_each_clips_cleared_edge(default_library, tmp_path, capsys):
+def test_motions_validate_prints_each_clips_cleared_edge(default_clips, tmp_path, capsys):
     from consjump.motions import cli
 
-    jump = next(c for c in default_library if c.name == "jump_2.2")
+    jump = next(c for c in default_clips.clips if c.name == "jump_2.2")
     for name in ("jump_2.2", "turn_left_1.5"):
-        next(c for c in default_library if c.name == name).save(tmp_path / f"{name}.npz")
+        next(c for c in default_clips.clips if c.name == name).save(tmp_path / f"{name}.npz")
     assert cli.main(["validate", str(tmp_path), "--clearance"]) == 0
     lines = capsys.readouterr().out.splitlines()  # Warp may print its kernel loads first
     head, jump_row, turn_row = (next(line for line in lines if line.startswith(start))

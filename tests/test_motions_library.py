@@ -5,18 +5,8 @@ import pytest
 import torch
 
 from consjump.motions import cli, synth
-from consjump.motions.library import MotionLibrary
 from consjump.motions.validate import G, contacts, flight_phases, validate_clip, violations
 from consjump.scenes import aliengo
-
-
-@pytest.fixture(scope="module")
-def default_clips(tmp_path_factory):
-    mp = pytest.MonkeyPatch()
-    mp.setenv("CONSJUMP_CACHE", str(tmp_path_factory.mktemp("cache")))
-    lib = MotionLibrary.load(None, "cpu")
-    yield lib
-    mp.undo()
 
 
 def test_default_library_passes_validate_and_covers_the_spec(default_clips):
