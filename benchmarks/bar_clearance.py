@@ -16,7 +16,7 @@ import argparse
 
 import numpy as np
 
-from consjump.evaluation.clearance import cleared_edge, shape_points, world_points
+from consjump.evaluation.clearance import BAR_DEPTH_M, cleared_edge, shape_points, world_points
 from consjump.rollout import EVENTS, load_rollout
 
 
@@ -49,7 +49,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("rollouts", nargs="+")
     p.add_argument("--skip-s", type=float, default=0.0, help="leave out the first seconds (the start from rest)")
-    p.add_argument("--thickness", type=float, default=0.06, help="the bar's depth along the run (m; SPEC 0.02 .. 0.1)")
+    p.add_argument("--thickness", type=float, default=BAR_DEPTH_M, help="the bar's depth along the run (m)")
     args = p.parse_args()
     for path in args.rollouts:
         report(path, args.skip_s, args.thickness)

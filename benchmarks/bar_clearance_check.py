@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import warp as wp
 
-from consjump.evaluation.clearance import best_plane, sim_shape_points, world_points
+from consjump.evaluation.clearance import BAR_DEPTH_M, best_plane, sim_shape_points, world_points
 from consjump.policy import load_low_level_policy
 
 from jump_limit import jump_env, lead_in_driver, rollout, schedule_actions  # benchmarks/, beside this file
@@ -58,7 +58,7 @@ def main() -> None:
     p.add_argument("--command", type=float, default=2.4)
     p.add_argument("--seconds", type=float, default=6.0)
     p.add_argument("--offsets", type=float, nargs="+", default=[-0.04, -0.02, 0.0, 0.02, 0.04])
-    p.add_argument("--thickness", type=float, default=0.06)
+    p.add_argument("--thickness", type=float, default=BAR_DEPTH_M)
     p.add_argument("--skip-s", type=float, default=1.8)
     args = p.parse_args()
     if bool(args.result) == bool(args.policy):

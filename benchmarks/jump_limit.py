@@ -33,7 +33,7 @@ import warp as wp
 from consjump.atomic import write_json
 from consjump.config import LowLevelEnvConfig, as_dict
 from consjump.envs.low_level import LowLevelEnv
-from consjump.evaluation.clearance import cleared_edge, sim_shape_points, world_points
+from consjump.evaluation.clearance import BAR_DEPTH_M, cleared_edge, sim_shape_points, world_points
 from consjump.policy import load_low_level_policy
 from consjump.motions.rotations import pitch_of
 from consjump.record import record_low_level
@@ -268,7 +268,7 @@ def main() -> None:
     p.add_argument("--objective", choices=("flight", "clearance"), default="flight",
                    help="flight: the longest landed flight; clearance: the highest gate lower edge cleared "
                         "(benchmarks/bar_clearance.py) from the schedule's start to 0.3 s after a landed flight")
-    p.add_argument("--thickness", type=float, default=0.06, help="bar depth for --objective clearance (m)")
+    p.add_argument("--thickness", type=float, default=BAR_DEPTH_M, help="bar depth for --objective clearance (m)")
     p.add_argument("--max-pitch-deg", type=float, default=30.0,
                    help="--objective clearance: the trunk's nose-up or -down angle may not exceed this (deg)")
     args = p.parse_args()

@@ -21,6 +21,7 @@ from consjump.rollout import ModelDescription
 CAPSULE_POINTS = 9  # points along each capsule's axis
 BOX_GRID = (9, 3, 3)  # points across a box's x, y and z extent
 PLANE_STEP_M = 0.01
+BAR_DEPTH_M = 0.06  # the default bar depth along the run: mid-range of SPEC's 0.02 .. 0.1 m
 
 
 def shape_points(shapes: list[dict]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -99,7 +100,7 @@ def cleared_edge(points: np.ndarray, radii: np.ndarray, base: np.ndarray, thickn
     return edge, opening
 
 
-def clip_clearance(clip, thickness: float = 0.06) -> tuple[float, float]:
+def clip_clearance(clip, thickness: float = BAR_DEPTH_M) -> tuple[float, float]:
     """cleared_edge of a reference clip, its bodies placed by our model's forward kinematics (clip_body_poses)."""
     from consjump.motions.preview import clip_body_poses
 

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from consjump.evaluation.clearance import BAR_DEPTH_M, clip_clearance
 from consjump.motions import synth
 from consjump.motions.clip import MotionFormatError
 from consjump.motions.importers import MOTION_IMITATION_LEG_ORDER, import_file
@@ -28,8 +29,6 @@ def _validate(args) -> int:
     clips = load_clips(args.path, args.seed)
     reports = [validate_clip(c) for c in clips]
     if args.clearance:  # the analysis takes a run as straight: turning clips get none
-        from consjump.evaluation.clearance import clip_clearance
-
         for c, r in zip(clips, reports):
             r["bar_cleared"] = clip_clearance(c)[0] if abs(r["yaw_rate"]) <= STRAIGHT_YAW_RATE else float("nan")
     print(format_table(reports))
@@ -86,10 +85,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         s.add_argument("path", nargs="?", help=lib_help)
         s.add_argument("--seed", type=int, default=0, help="seed of the built-in library")
         s.set_defaults(func=fn)
-    s.add_argument("--clearance", action="store_true",
-                   help="also the highest gate lower edge (m) each clip clears at the best-placed gate, bar depth "
-                        f"0.06 m (consjump.evaluation.clearance); '-' for clips turning faster than "
-                        f"{STRAIGHT_YAW_RATE} rad/s")
+        if name == "validate":
+            s.add_argument("--clearance", action="store_true",
+                           help="also the highest gate lower edge (m) each clip clears at the best-placed gate, bar "
+                                f"depth {BAR_DEPTH_M} m (consjump.evaluation.clearance); '-' for clips turning "
+                                f"faster than {STRAIGHT_YAW_RATE} rad/s")
     s = sub.add_parser("synth", help="write the built-in library as .npz files")
     s.add_argument("--out", required=True)
     s.add_argument("--seed", type=int, default=0)
