@@ -5,7 +5,9 @@ import pytest
 import torch
 
 from consjump.motions import cli, synth
-from consjump.motions.validate import G, contacts, flight_phases, validate_clip, violations
+from consjump.motions import rotations as rot
+from consjump.motions.validate import (CONTACT_HEIGHT, G, airborne_share, contacts, flight_phases, validate_clip,
+                                       violations)
 from consjump.scenes import aliengo
 
 
@@ -45,6 +47,25 @@ def test_default_weights_in_sampling(default_clips):
     pace = torch.tensor([c.tags == ("pace",) for c in default_clips.clips])
     ratio = (counts[jump].sum() / jump.sum()) / (counts[pace].sum() / pace.sum())
     assert ratio.item() == pytest.approx(6.0, rel=0.02)
+
+
+def test_airborne_share_is_what_the_sampler_draws(default_clips, capsys):
+    """`motions list`'s weighted airborne share against a Monte Carlo draw of the library's own sampler, whose
+    states' feet are placed in the world and tested for contact as validate.contacts does (the two differ by the
+    sampler's interpolation between frames, about 0.4 points here)."""
+    n = 200_000
+    gen = torch.Generator().manual_seed(0)
+    clip = default_clips.sample_clips(n, gen)
+    f = default_clips.frames_at(clip, torch.rand(n, generator=gen, dtype=torch.float64) * default_clips.duration[clip])
+    feet = f["root_pos"].numpy()[:, None] + rot.quat_rotate(f["root_quat"].numpy()[:, None],
+                                                            f["foot_pos_base"].numpy().reshape(n, 4, 3))
+    drawn = (feet[..., 2] - aliengo.FOOT_RADIUS >= CONTACT_HEIGHT).all(1).mean()
+    shares = np.array([airborne_share(c) for c in default_clips.clips])
+    weighted = float(default_clips.probabilities.numpy() @ shares)
+    assert 0.05 < weighted < 0.5  # the jumps and bounds fly, the paces do not
+    assert weighted == pytest.approx(drawn, abs=0.01)  # unweighted clips would give 8.4%
+    assert cli.main(["list"]) == 0
+    assert f"{weighted:.1%} of the reference frames have all four feet off the ground" in capsys.readouterr().out
 
 
 def test_synthesis_is_reproducible_and_seeded():

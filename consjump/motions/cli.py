@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from consjump.evaluation.clearance import BAR_DEPTH_M, clip_clearance
 from consjump.motions import synth
 from consjump.motions.clip import MotionFormatError
@@ -13,15 +15,20 @@ from consjump.motions.importers import MOTION_IMITATION_LEG_ORDER, import_file
 from consjump.motions.library import load_clips
 from consjump.motions.preview import preview_png, preview_rollout
 from consjump.motions.retarget import FRAME_DURATION, retarget_file
-from consjump.motions.validate import format_table, validate_clip, violations
+from consjump.motions.validate import airborne_share, format_table, validate_clip, violations
 
 STRAIGHT_YAW_RATE = 0.5  # rad/s: the dog's jumps turn at up to 0.39, the built-in turns at 1.0 and 1.5
 
 
 def _list(args) -> int:
-    for c in load_clips(args.path, args.seed):
-        print(f"{c.name:<18}{','.join(c.tags):<14}weight {c.weight:<5g}{c.num_frames:>5} frames "
-              f"{c.duration:6.2f} s  {c.source}")
+    clips = load_clips(args.path, args.seed)
+    drawn = np.array([c.weight for c in clips]) / sum(c.weight for c in clips)  # as MotionLibrary.sample_clips
+    airborne = np.array([airborne_share(c) for c in clips])
+    for c, p, a in zip(clips, drawn, airborne):
+        print(f"{c.name:<18}{','.join(c.tags):<14}weight {c.weight:<5g}drawn {p:6.1%}  airborne {a:6.1%}"
+              f"{c.num_frames:>6} frames {c.duration:6.2f} s  {c.source}")
+    print(f"with each clip weighted as the AMP sampler draws it, {drawn @ airborne:.1%} of the reference frames "
+          f"have all four feet off the ground")
     return 0
 
 

@@ -35,6 +35,12 @@ def contacts(clip: MotionClip) -> np.ndarray:
     return clip.foot_pos_world[..., 2] - aliengo.FOOT_RADIUS < CONTACT_HEIGHT
 
 
+def airborne_share(clip: MotionClip) -> float:
+    """Share of the clip's frames with no foot in contact: about how much of what the AMP sampler draws from it is
+    flight (it draws times uniformly and interpolates between frames)."""
+    return float((~contacts(clip).any(1)).mean())
+
+
 def stance_slip(clip: MotionClip, contact: np.ndarray | None = None) -> np.ndarray:
     """(4,) worst horizontal drift of a foot from where its stance began, per foot."""
     contact = contacts(clip) if contact is None else contact
