@@ -7,7 +7,7 @@
 # usage: [DEVICE=cpu] bash benchmarks/leap_report.sh CKPT OUTDIR [SPEED ...]   (default speeds: 1.6 2.4)
 set -euo pipefail
 [ $# -ge 2 ] || { echo "usage: bash benchmarks/leap_report.sh CKPT OUTDIR [SPEED ...]" >&2; exit 2; }
-CKPT=$(realpath "$1"); OUTDIR=$2; shift 2
+CKPT=$(realpath -m "$1"); OUTDIR=$2; shift 2
 [ -f "$CKPT" ] || { echo "leap_report.sh: no checkpoint file $CKPT" >&2; exit 2; }
 HERE=$(cd "$(dirname "$0")" && pwd)
 mkdir -p "$OUTDIR"; OUTDIR=$(realpath "$OUTDIR")

@@ -22,7 +22,8 @@ STRAIGHT_YAW_RATE = 0.5  # rad/s: the dog's jumps turn at up to 0.39, the built-
 
 def _list(args) -> int:
     clips = load_clips(args.path, args.seed)
-    drawn = np.array([c.weight for c in clips]) / sum(c.weight for c in clips)  # as MotionLibrary.sample_clips
+    weights = np.array([c.weight for c in clips])
+    drawn = weights / weights.sum()  # as MotionLibrary.sample_clips draws them
     airborne = np.array([airborne_share(c) for c in clips])
     for c, p, a in zip(clips, drawn, airborne):
         print(f"{c.name:<18}{','.join(c.tags):<14}weight {c.weight:<5g}drawn {p:6.1%}  airborne {a:6.1%}"
