@@ -8,7 +8,8 @@ ROOT=$(cd "$(dirname "$0")/.." && pwd)
 OUTDIR=$(realpath -m "${1:-$ROOT/logs/carry/builtin_g1}")
 TREE=$(mktemp -d)
 git -C "$ROOT" worktree add --quiet --detach "$TREE" 372de73 \
-  || { rmdir "$TREE"; echo "reference_v1.sh: cannot check out commit 372de73 in $ROOT (a clone with that history is needed)" >&2; exit 2; }
+  || { rmdir "$TREE"; echo "reference_v1.sh: cannot check out commit 372de73 in $ROOT" \
+         "(a clone with that history is needed)" >&2; exit 2; }
 trap 'git -C "$ROOT" worktree remove --force "$TREE"' EXIT
 rm -rf "$OUTDIR.partial"
 cd /tmp && PYTHONPATH=$TREE python3 -m consjump motions synth --out "$OUTDIR.partial" > /dev/null
