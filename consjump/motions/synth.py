@@ -108,12 +108,16 @@ class Plan:
         """Root positions (N, 3) and orientations (N, 4) at times t."""
         x, y, yaw = self.planar(t)
         z = hermite(t, self.z_knots())
-        roll = self.roll_amp * np.sin(2 * np.pi * t / self.sway_period)
+        roll = self.roll_amp * self._sway(t)
         return np.stack([x, y, z], -1), rot.quat_from_euler_zyx(yaw, self.pitch(t), roll)
+
+    def _sway(self, t: np.ndarray) -> np.ndarray:
+        """The gait's roll and pitch oscillation, unit amplitude."""
+        return np.sin(2 * np.pi * t / self.sway_period)
 
     def pitch(self, t: np.ndarray) -> np.ndarray:
         """Base pitch (rad, positive nose down) at times t: the sway plus the pitch knots."""
-        pitch = self.pitch_amp * np.sin(2 * np.pi * t / self.sway_period)
+        pitch = self.pitch_amp * self._sway(t)
         return pitch + hermite(t, np.array(self.pitch_knots)) if self.pitch_knots else pitch
 
     def feet(self, t: np.ndarray) -> np.ndarray:
@@ -126,6 +130,7 @@ class Plan:
         zb_knots = self.z_knots()
         out = np.empty(t.shape + (4, 3))
         bx, by, byaw = self.planar(t)
+        hip_z = self._hip_z(t, zb_knots)
         for leg, st in enumerate(self.stances):
             td, lo, lift = st[:, 0], st[:, 1], st[:, 2]
             hold = self._footholds(leg, td, lo)
@@ -143,15 +148,16 @@ class Plan:
             moving = np.stack([bx + c * rel[:, 0] - sn * rel[:, 1], by + sn * rel[:, 0] + c * rel[:, 1]], -1)
             b = (np.sin(np.pi * u) ** 2)[:, None]
             xy = (1 - b) * world + b * moving
-            z_lo, z_td = self._hip_z(lo[i], leg, zb_knots), self._hip_z(td[i + 1], leg, zb_knots)
-            tuck = np.maximum(0.0, self._hip_z(t, leg, zb_knots) - (z_lo + (z_td - z_lo) * u))
+            z_lo, z_td = self._hip_z(lo[i], zb_knots)[:, leg], self._hip_z(td[i + 1], zb_knots)[:, leg]
+            tuck = np.maximum(0.0, hip_z[:, leg] - (z_lo + (z_td - z_lo) * u))
             out[:, leg, :2] = np.where(swing[:, None], xy, hold[i])
             out[:, leg, 2] = aliengo.FOOT_RADIUS + np.where(swing, lift[i] * np.sin(np.pi * u) + tuck, 0.0)
         return out
 
-    def _hip_z(self, t: np.ndarray, leg: int, zb_knots: np.ndarray) -> np.ndarray:
-        """Height of a leg's hip at times t (base height, and the pitch's lever on the hip's forward offset)."""
-        return hermite(t, zb_knots) - np.sin(self.pitch(t)) * aliengo.HIP_OFFSETS[leg, 0]
+    def _hip_z(self, t: np.ndarray, zb_knots: np.ndarray) -> np.ndarray:
+        """Height (N, 4) of each leg's hip at times t (base height, and the pitch's lever on the hip's forward
+        offset)."""
+        return hermite(t, zb_knots)[:, None] - np.sin(self.pitch(t))[:, None] * aliengo.HIP_OFFSETS[:, 0]
 
     def _footholds(self, leg: int, td: np.ndarray, lo: np.ndarray) -> np.ndarray:
         x, y, yaw = self.planar(0.5 * (td + lo))
