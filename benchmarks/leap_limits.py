@@ -47,22 +47,21 @@ def flight_runs(airborne: np.ndarray) -> list[tuple[int, int, int]]:
     return runs
 
 
-def flights(airborne: np.ndarray, base_z: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def flights(runs: list[tuple[int, int, int]], base_z: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Durations (s) and base rises (m) of the flight_runs; the rise is measured from the stance step before
     take-off."""
-    runs = flight_runs(airborne)
     return (np.array([(e - s) * dt for _, s, e in runs]),
             np.array([base_z[s:e, w].max() - base_z[s - 1, w] for w, s, e in runs]))
 
 
-def flight_posture(airborne: np.ndarray, joint_q: np.ndarray) -> np.ndarray:
+def flight_posture(runs: list[tuple[int, int, int]], joint_q: np.ndarray) -> np.ndarray:
     """Per flight_run: the trunk's most nose-up and most nose-down pitch (rad, positive nose down) and the front and
     rear calves' deepest fold (rad, the most negative calf angle) while airborne: (F, 4). The paper's leap pitches
     the trunk over the bar and folds the rear calves past 140 deg (-2.44 rad)."""
     pitch = pitch_of(joint_q[..., 3:7])
     calf = joint_q[..., 7:][..., 2::3]  # FL, FR, RL, RR
     return np.array([(pitch[s:e, w].min(), pitch[s:e, w].max(), calf[s:e, w, :2].min(), calf[s:e, w, 2:].min())
-                     for w, s, e in flight_runs(airborne)]).reshape(-1, 4)
+                     for w, s, e in runs]).reshape(-1, 4)
 
 
 def report(path: str, skip_s: float) -> None:
@@ -79,12 +78,13 @@ def report(path: str, skip_s: float) -> None:
     before = np.zeros_like(stance)
     for d in range(int(round(PRE_TAKE_OFF_S / dt))):
         before[: len(before) - d] |= take_off[d:]
-    durations, rises = flights(airborne, a["joint_q"][k:, :, 2], dt)
+    runs = flight_runs(airborne)
+    durations, rises = flights(runs, a["joint_q"][k:, :, 2], dt)
     print(f"{path}: {a['base_lin_vel'][k:, :, 0].mean():.2f} m/s forward, all feet airborne {airborne.mean():.0%}")
     if len(durations):
         print(f"  {len(durations)} flights: mean {durations.mean():.3f} s, longest {durations.max():.2f} s; "
               f"base rise {rises.mean():.3f} m (max {rises.max():.3f})")
-        posture = flight_posture(airborne, a["joint_q"][k:])
+        posture = flight_posture(runs, a["joint_q"][k:])
         print(f"  in flight, mean over flights: trunk pitch {posture[:, 0].mean():+.2f} .. {posture[:, 1].mean():+.2f}"
               f" rad; deepest calf fold front {posture[:, 2].mean():.2f}, rear {posture[:, 3].mean():.2f} rad "
               f"(rear's deepest of all {posture[:, 3].min():.2f})")
