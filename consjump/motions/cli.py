@@ -12,7 +12,7 @@ from consjump.evaluation.clearance import BAR_DEPTH_M, clip_clearance
 from consjump.motions import synth
 from consjump.motions.clip import MotionFormatError
 from consjump.motions.importers import MOTION_IMITATION_LEG_ORDER, import_file
-from consjump.motions.library import load_clips
+from consjump.motions.library import MotionLibrary, load_clips
 from consjump.motions.preview import preview_png, preview_rollout
 from consjump.motions.retarget import FRAME_DURATION, retarget_file
 from consjump.motions.validate import airborne_share, format_table, validate_clip, violations
@@ -21,11 +21,10 @@ STRAIGHT_YAW_RATE = 0.5  # rad/s: the dog's jumps turn at up to 0.39, the built-
 
 
 def _list(args) -> int:
-    clips = load_clips(args.path, args.seed)
-    weights = np.array([c.weight for c in clips])
-    drawn = weights / weights.sum()  # as MotionLibrary.sample_clips draws them
-    airborne = np.array([airborne_share(c) for c in clips])
-    for c, p, a in zip(clips, drawn, airborne):
+    library = MotionLibrary(load_clips(args.path, args.seed))
+    drawn = library.probabilities.numpy()  # what MotionLibrary.sample_clips draws each clip with
+    airborne = np.array([airborne_share(c) for c in library.clips])
+    for c, p, a in zip(library.clips, drawn, airborne):
         print(f"{c.name:<18}{','.join(c.tags):<14}weight {c.weight:<5g}drawn {p:6.1%}  airborne {a:6.1%}"
               f"{c.num_frames:>6} frames {c.duration:6.2f} s  {c.source}")
     print(f"with each clip weighted as the AMP sampler draws it, {drawn @ airborne:.1%} of the reference frames "
