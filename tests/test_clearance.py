@@ -51,9 +51,9 @@ def test_the_built_in_jumps_clear_the_highest_lower_edges_of_spec_gates(default_
 def test_motions_validate_prints_each_clips_cleared_edge(default_clips, tmp_path, capsys):
     from consjump.motions import cli
 
-    jump = next(c for c in default_clips.clips if c.name == "jump_2.2")
+    clips = {c.name: c for c in default_clips.clips}
     for name in ("jump_2.2", "turn_left_1.5"):
-        next(c for c in default_clips.clips if c.name == name).save(tmp_path / f"{name}.npz")
+        clips[name].save(tmp_path / f"{name}.npz")
     assert cli.main(["validate", str(tmp_path), "--clearance"]) == 0
     lines = capsys.readouterr().out.splitlines()  # Warp may print its kernel loads first
     head, jump_row, turn_row = (next(line for line in lines if line.startswith(start))
@@ -64,5 +64,5 @@ def test_motions_validate_prints_each_clips_cleared_edge(default_clips, tmp_path
         cells = row.split()
         return cells[next(i for i, cell in enumerate(cells) if cell.count("/") == 3) - 1]
 
-    assert float(bar_cell(jump_row)) == pytest.approx(clip_clearance(jump)[0], abs=5e-4)
+    assert float(bar_cell(jump_row)) == pytest.approx(clip_clearance(clips["jump_2.2"])[0], abs=5e-4)
     assert bar_cell(turn_row) == "-"  # a turning run is not the straight run the analysis assumes
