@@ -39,17 +39,24 @@ def add_train_high_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fresh-critic", action="store_true",
                    help="with --checkpoint or --resume: keep the actor, start the critic and optimiser anew (a "
                         "critic trained on other rewards, e.g. another rewards.scale, would mislead the actor)")
+    p.add_argument("--symmetry", choices=("off", "augment", "mirror-loss"), default="off",
+                   help="the task's left-right symmetry (consjump.training.symmetry): mirrored samples in every "
+                        "mini-batch (augment), or an auxiliary loss holding the actor to act alike on both sides "
+                        "(mirror-loss, weight --mirror-loss-coeff)")
+    p.add_argument("--mirror-loss-coeff", type=float, default=1.0, help="weight of the --symmetry mirror-loss term")
 
 
 def run_train_high(args) -> int:
     from consjump.training.high_level import high_runner_cfg, train_high
     from consjump.training.runs import apply_runner_overrides, launch_ranks, resume_checkpoint
+    from consjump.training.symmetry import symmetry_cfg
 
     if (code := launch_ranks(args)) is not None:
         return code
     cfg = _env_cfg(args, args.num_envs)
     resume_from = resume_checkpoint(args)
     runner_cfg = apply_runner_overrides(high_runner_cfg(), args.runner_set)
+    runner_cfg["algorithm"]["symmetry_cfg"] = symmetry_cfg(args.symmetry, args.mirror_loss_coeff)
     run_dir = train_high(args.low, cfg, runner_cfg, args.max_iterations, log_root=args.log_root,
                          run_name=args.run_name, resume_from=resume_from,
                          action_std=args.reset_action_std, fresh_critic=args.fresh_critic)

@@ -19,6 +19,7 @@ from consjump.kernels import gate_events as ge
 from consjump.policy import load_low_level_policy, untrained_low_level_policy
 from consjump.scenes import aliengo
 from consjump.training.high_level import high_runner_cfg, train_high
+from consjump.training.symmetry import mirror_gate_batch, symmetry_cfg
 from rsl_rl.models import MLPModel
 
 GATES = torch.tensor([[2.0, 0.3, 0.55, 0.9, 0.7, 0.05], [4.0, -1.0, 0.6, 0.8, 0.6, 0.03]])
@@ -282,6 +283,26 @@ def test_fresh_critic_resume_keeps_the_actor_and_starts_the_critic_anew(low_ckpt
         assert (critic_moved.min() > 0.5) == fresh and (critic_moved.max() < 3e-3) != fresh, critic_moved
     with pytest.raises(ValueError, match="--fresh-critic keeps the actor of a checkpoint"):
         train_high(str(low_ckpt), cfg, tiny_runner_cfg(), 1, log_root=str(tmp_path), fresh_critic=True)
+
+
+def test_mirror_loss_training_makes_the_actor_act_alike_on_both_sides(low_ckpt, spy_env, tmp_path):
+    """The same short run with and without --symmetry mirror-loss: the mirror loss leaves the actor's commands on
+    mirrored observations much closer to the mirrored commands."""
+    env, _ = spy_env
+    both, _ = mirror_gate_batch(env, env.reset_with_gates(GATES), None)
+    error = {}
+    for mode in ("off", "mirror-loss"):
+        runner = tiny_runner_cfg()
+        runner["algorithm"].update(num_learning_epochs=5, schedule="fixed")
+        runner["algorithm"]["symmetry_cfg"] = symmetry_cfg(mode, 100.0)
+        run = train_high(str(low_ckpt), small_cfg(), runner, 3, log_root=str(tmp_path), run_name=mode)
+        assert json.load(open(os.path.join(run, "config.json")))["runner"]["algorithm"]["symmetry_cfg"] == \
+            symmetry_cfg(mode, 100.0)
+        with torch.no_grad():
+            a = load_high_level_policy(os.path.join(run, "model_2.pt"))(both["policy"])
+        _, mirrored = mirror_gate_batch(env, None, a[:2])
+        error[mode] = float(((a[2:] - mirrored[2:]) ** 2).mean())
+    assert error["mirror-loss"] < 0.1 * error["off"], error
 
 
 def test_eval_env_takes_the_command_mapping_the_policy_was_trained_with(low_ckpt, tmp_path):

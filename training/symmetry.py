@@ -1,0 +1,94 @@
+"""The gate task's left-right symmetry, for rsl_rl's Symmetry extension (Mittal et al., ICRA 2024).
+
+Every episode starts facing +x, the gate ranges are symmetric in y and the robot is symmetric about its sagittal
+plane, so the world mirrored through the x-z plane is as likely as the world itself: a gate at y and a turn at w_z
+are one at -y and a turn at -w_z. `mirror_gate_batch` is rsl_rl's `data_augmentation_func`: it appends each
+sample's mirror image, so the policy learns from both sides of every episode (data augmentation) or is held to
+act alike on both (mirror loss). Why: the shipped gate policy is lopsided (TRAINING.md, session 20).
+
+Mirror of each o_H term (kernels/gate_events.py, SPEC eq. 8): base angular velocity (base frame) (-x, y, -z);
+projected gravity (x, -y, z); joint positions and velocities with FL <-> FR and RL <-> RR swapped and the hip
+(abduction) joints negated (the nominal pose's hips are 0, so q - q_nominal mirrors the same way); dphi_z, an
+unsigned angle, unchanged; d_BG (world frame) (x, -y, z); a_H_{t-1} and the action (v_x, w_z) -> (v_x, -w_z) as
+commands, i.e. raw outputs w -> -w - 2 * offset_w; l_out, l_in and the gate distance unchanged; the critic's base
+linear velocity (world frame) (x, -y, z)."""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict
+
+from consjump.kernels import gate_events as ge
+from consjump.scenes import aliengo
+
+LEG_MIRROR = (1, 0, 3, 2)  # FL <-> FR, RL <-> RR, in aliengo.LEG_NAMES order
+SYMMETRY_FUNC = "consjump.training.symmetry:mirror_gate_batch"
+ACTION_W_Z = 1
+
+
+def joint_mirror() -> tuple[list[int], list[float]]:
+    """Source index and sign of each of the 12 joints of the mirrored robot."""
+    kinds = len(aliengo.JOINT_KINDS)
+    index = [LEG_MIRROR[j // kinds] * kinds + j % kinds for j in range(aliengo.NUM_JOINTS)]
+    sign = [-1.0 if aliengo.JOINT_KINDS[j % kinds] == "hip" else 1.0 for j in range(aliengo.NUM_JOINTS)]
+    return index, sign
+
+
+def observation_mirror(gate_distance_obs: bool, critic: bool) -> tuple[list[int], list[float]]:
+    """Source index and sign of each value of the mirrored o_H (critic: with the base velocity after it)."""
+    j_index, j_sign = joint_mirror()
+    index = [0, 1, 2, 3, 4, 5] + [6 + i for i in j_index] + [18 + i for i in j_index] + list(range(30, ge.POLICY_DIM))
+    sign = [-1.0, 1.0, -1.0, 1.0, -1.0, 1.0] + j_sign + j_sign + [1.0, 1.0, -1.0, 1.0, 1.0, -1.0, 1.0, 1.0]
+    if gate_distance_obs:
+        index.append(ge.GATE_DISTANCE)
+        sign.append(1.0)
+    if critic:
+        start = ge.policy_dim(gate_distance_obs)
+        index += [start, start + 1, start + 2]
+        sign += [1.0, -1.0, 1.0]
+    return index, sign
+
+
+def _mirror(x: torch.Tensor, index: list[int], sign: list[float], shift: list[float] | None = None) -> torch.Tensor:
+    out = x[..., index] * torch.tensor(sign, dtype=x.dtype, device=x.device)
+    return out if shift is None else out + torch.tensor(shift, dtype=x.dtype, device=x.device)
+
+
+def _check_symmetric(env) -> None:
+    low, high = env.cfg.actions.w_z
+    if abs(low + high) > 1e-6:
+        raise ValueError(f"symmetry needs a w_z command range symmetric about 0 (actions.w_z), got {(low, high)}")
+
+
+def mirror_gate_batch(env, obs: TensorDict | None = None, actions: torch.Tensor | None = None):
+    """rsl_rl's data_augmentation_func: (obs, actions) with each batch followed by its mirror image (None stays
+    None). `env` is the GateEnv (its o_H layout and command offset)."""
+    _check_symmetric(env)
+    offset_w = float(env.cfg.actions.offset[ACTION_W_Z])
+    a_index, a_sign, a_shift = [0, 1], [1.0, -1.0], [0.0, -2.0 * offset_w]
+    obs_out = actions_out = None
+    if obs is not None:
+        mirrored = {}
+        for key in obs.keys():
+            if key not in ("policy", "critic"):
+                raise ValueError(f"no mirror for the observation group {key!r} (gate env groups: policy, critic)")
+            index, sign = observation_mirror(env.cfg.gate_distance_obs, critic=key == "critic")
+            shift = [0.0] * len(index)
+            shift[34 + ACTION_W_Z] = a_shift[ACTION_W_Z]  # a_H_{t-1} is a raw output, as the action
+            mirrored[key] = _mirror(obs[key], index, sign, shift)
+        obs_out = torch.cat([obs, TensorDict(mirrored, batch_size=obs.batch_size, device=obs.device)], 0)
+    if actions is not None:
+        actions_out = torch.cat([actions, _mirror(actions, a_index, a_sign, a_shift)], 0)
+    return obs_out, actions_out
+
+
+def symmetry_cfg(mode: str, mirror_loss_coeff: float = 1.0) -> dict | None:
+    """rsl_rl's algorithm.symmetry_cfg for `train high --symmetry MODE`: off, augment (mirrored samples in every
+    mini-batch) or mirror-loss (an auxiliary loss holding the actor to act alike on both sides)."""
+    if mode == "off":
+        return None
+    if mode not in ("augment", "mirror-loss"):
+        raise ValueError(f"--symmetry must be off, augment or mirror-loss, got {mode!r}")
+    return {"data_augmentation_func": SYMMETRY_FUNC, "use_data_augmentation": mode == "augment",
+            "use_mirror_loss": mode == "mirror-loss", "mirror_loss_coeff": mirror_loss_coeff if mode ==
+            "mirror-loss" else 0.0}
