@@ -43,7 +43,8 @@ def add_train_high_args(p: argparse.ArgumentParser) -> None:
                    help="the task's left-right symmetry (consjump.training.symmetry): mirrored samples in every "
                         "mini-batch (augment), or an auxiliary loss holding the actor to act alike on both sides "
                         "(mirror-loss, weight --mirror-loss-coeff)")
-    p.add_argument("--mirror-loss-coeff", type=float, default=1.0, help="weight of the --symmetry mirror-loss term")
+    p.add_argument("--mirror-loss-coeff", type=float, default=None,
+                   help="weight of the --symmetry mirror-loss term (default 1)")
 
 
 def run_train_high(args) -> int:

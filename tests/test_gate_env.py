@@ -249,7 +249,8 @@ def test_two_iteration_training_writes_and_resumes(low_ckpt, tmp_path):
     args = _parser().parse_args(["train-high", "--low", str(low_ckpt), "--num-envs", "2", "--max-iterations", "1",
                                  "--resume", "--log-root", str(tmp_path), "--run-name", "r",
                                  "--runner-set", "num_steps_per_env=4", "--runner-set", "algorithm.num_mini_batches=1",
-                                 "--reset-action-std", "0.3", "0.2"])
+                                 "--reset-action-std", "0.3", "0.2", "--symmetry", "mirror-loss",
+                                 "--mirror-loss-coeff", "0.5"])
     assert args.func(args) == 0
     resumed = [d for d in os.listdir(tmp_path) if d.endswith("_r")]
     assert len(resumed) == 1
@@ -257,6 +258,7 @@ def test_two_iteration_training_writes_and_resumes(low_ckpt, tmp_path):
     assert ckpt2["iter"] == 2
     resumed_cfg = json.load(open(tmp_path / resumed[0] / "config.json"))
     assert resumed_cfg["resumed_from"].endswith("model_1.pt") and resumed_cfg["reset_action_std"] == [0.3, 0.2]
+    assert resumed_cfg["runner"]["algorithm"]["symmetry_cfg"] == symmetry_cfg("mirror-loss", 0.5)
     # the noise was reset before the one PPO iteration, which moves it by at most a few learning-rate steps
     std = ckpt2["actor_state_dict"]["distribution.std_param"]
     assert torch.allclose(std, torch.tensor([0.3, 0.2]), atol=0.03), std
@@ -291,13 +293,13 @@ def test_mirror_loss_training_makes_the_actor_act_alike_on_both_sides(low_ckpt, 
     env, _ = spy_env
     both, _ = mirror_gate_batch(env, env.reset_with_gates(GATES), None)
     error = {}
-    for mode in ("off", "mirror-loss"):
+    for mode, coeff in (("off", None), ("mirror-loss", 100.0)):
         runner = tiny_runner_cfg()
         runner["algorithm"].update(num_learning_epochs=5, schedule="fixed")
-        runner["algorithm"]["symmetry_cfg"] = symmetry_cfg(mode, 100.0)
+        runner["algorithm"]["symmetry_cfg"] = symmetry_cfg(mode, coeff)
         run = train_high(str(low_ckpt), small_cfg(), runner, 3, log_root=str(tmp_path), run_name=mode)
         assert json.load(open(os.path.join(run, "config.json")))["runner"]["algorithm"]["symmetry_cfg"] == \
-            symmetry_cfg(mode, 100.0)
+            symmetry_cfg(mode, coeff)
         with torch.no_grad():
             a = load_high_level_policy(os.path.join(run, "model_2.pt"))(both["policy"])
         _, mirrored = mirror_gate_batch(env, None, a[:2])

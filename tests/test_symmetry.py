@@ -96,7 +96,13 @@ def test_bad_symmetry_settings_fail_clearly():
         mirror_gate_batch(fake_env(), TensorDict({"height_scan": torch.zeros(1, 4)}, batch_size=[1]))
     with pytest.raises(ValueError, match="'both'"):
         symmetry_cfg("both")
+    with pytest.raises(ValueError, match="--mirror-loss-coeff weighs --symmetry mirror-loss, not --symmetry augment"):
+        symmetry_cfg("augment", 2.0)
     assert symmetry_cfg("off") is None
+    with pytest.raises(ValueError, match="must be >= 0, got -1.0"):
+        symmetry_cfg("mirror-loss", -1.0)
+    assert symmetry_cfg("mirror-loss")["mirror_loss_coeff"] == 1.0
+    assert symmetry_cfg("mirror-loss", 0.0)["mirror_loss_coeff"] == 0.0
     assert symmetry_cfg("augment")["use_data_augmentation"] and not symmetry_cfg("augment")["use_mirror_loss"]
     cfg = symmetry_cfg("mirror-loss", 2.5)
     assert cfg["use_mirror_loss"] and cfg["mirror_loss_coeff"] == 2.5 and not cfg["use_data_augmentation"]

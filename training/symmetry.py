@@ -23,7 +23,8 @@ from consjump.scenes import aliengo
 
 LEG_MIRROR = (1, 0, 3, 2)  # FL <-> FR, RL <-> RR, in aliengo.LEG_NAMES order
 SYMMETRY_FUNC = "consjump.training.symmetry:mirror_gate_batch"
-ACTION_W_Z = 1
+ACTION_W_Z = 1  # the action's w_z, after v_x
+LAST_ACTION_W_Z = 35  # o_H's a_H_{t-1}: v_x at 34, w_z at 35 (kernels/gate_events.py)
 
 
 def joint_mirror() -> tuple[list[int], list[float]]:
@@ -74,7 +75,7 @@ def mirror_gate_batch(env, obs: TensorDict | None = None, actions: torch.Tensor 
                 raise ValueError(f"no mirror for the observation group {key!r} (gate env groups: policy, critic)")
             index, sign = observation_mirror(env.cfg.gate_distance_obs, critic=key == "critic")
             shift = [0.0] * len(index)
-            shift[34 + ACTION_W_Z] = a_shift[ACTION_W_Z]  # a_H_{t-1} is a raw output, as the action
+            shift[LAST_ACTION_W_Z] = a_shift[ACTION_W_Z]  # a_H_{t-1} is a raw output, as the action
             mirrored[key] = _mirror(obs[key], index, sign, shift)
         obs_out = torch.cat([obs, TensorDict(mirrored, batch_size=obs.batch_size, device=obs.device)], 0)
     if actions is not None:
@@ -82,13 +83,19 @@ def mirror_gate_batch(env, obs: TensorDict | None = None, actions: torch.Tensor 
     return obs_out, actions_out
 
 
-def symmetry_cfg(mode: str, mirror_loss_coeff: float = 1.0) -> dict | None:
+def symmetry_cfg(mode: str, mirror_loss_coeff: float | None = None) -> dict | None:
     """rsl_rl's algorithm.symmetry_cfg for `train high --symmetry MODE`: off, augment (mirrored samples in every
-    mini-batch) or mirror-loss (an auxiliary loss holding the actor to act alike on both sides)."""
+    mini-batch) or mirror-loss (an auxiliary loss holding the actor to act alike on both sides, weight
+    mirror_loss_coeff, default 1)."""
+    if mode not in ("off", "augment", "mirror-loss"):
+        raise ValueError(f"--symmetry must be off, augment or mirror-loss, got {mode!r}")
+    if mirror_loss_coeff is not None and mode != "mirror-loss":
+        raise ValueError(f"--mirror-loss-coeff weighs --symmetry mirror-loss, not --symmetry {mode}")
+    if mirror_loss_coeff is not None and mirror_loss_coeff < 0:
+        raise ValueError(f"--mirror-loss-coeff must be >= 0, got {mirror_loss_coeff}")
     if mode == "off":
         return None
-    if mode not in ("augment", "mirror-loss"):
-        raise ValueError(f"--symmetry must be off, augment or mirror-loss, got {mode!r}")
-    return {"data_augmentation_func": SYMMETRY_FUNC, "use_data_augmentation": mode == "augment",
-            "use_mirror_loss": mode == "mirror-loss", "mirror_loss_coeff": mirror_loss_coeff if mode ==
-            "mirror-loss" else 0.0}
+    mirror_loss = mode == "mirror-loss"
+    coeff = 1.0 if mirror_loss_coeff is None else mirror_loss_coeff
+    return {"data_augmentation_func": SYMMETRY_FUNC, "use_data_augmentation": not mirror_loss,
+            "use_mirror_loss": mirror_loss, "mirror_loss_coeff": coeff if mirror_loss else 0.0}
