@@ -17,6 +17,9 @@ from consjump.envs.gate_env import GateEnv, gate_env_config, load_high_level_pol
 from consjump.policy import load_low_level_policy
 from consjump.training.symmetry import mirror_gate_batch
 
+wp.config.quiet = True  # Warp otherwise reports every kernel module it loads
+wp.config.log_level = wp.LOG_WARNING
+
 
 def command_asymmetry(ckpt: str, low: str, worlds: int, steps: int, seed: int) -> torch.Tensor:
     """|command(mirror(o)) - mirror(command(o))| per state and command, (worlds * steps, 2)."""
@@ -45,7 +48,6 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=40, help="high-level steps (10 Hz) of the rollout")
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
-    wp.config.quiet = True
     for ckpt in args.checkpoints:
         gap = command_asymmetry(ckpt, args.low, args.worlds, args.steps, args.seed)
         print(f"{ckpt}: |command on the mirror image - mirrored command| over {len(gap)} states: mean v_x "
