@@ -34,6 +34,13 @@ def random_states(rng: np.random.Generator, n: int, max_tilt: float = 0.8):
     return q.astype(np.float32), qd.astype(np.float32)
 
 
+def random_gates(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Gates (n, 6: centre x, y, z, l_out, l_in, thickness) over SPEC's ranges, frame width 0.05 .. 0.12 m."""
+    l_out = rng.uniform(0.7, 1.0, n)
+    return np.stack([rng.uniform(1.2, 6, n), rng.uniform(-1.8, 1.8, n), rng.uniform(0.5, 0.63, n), l_out,
+                     l_out - 2 * rng.uniform(0.05, 0.12, n), rng.uniform(0.02, 0.1, n)], 1).astype(np.float32)
+
+
 def roll_pitch(q: np.ndarray):
     """ZYX Euler roll and pitch of xyzw quaternions."""
     r = quat_to_matrix(q)

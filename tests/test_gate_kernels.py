@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 import warp as wp
-from reference import random_states, rotate_inv
+from reference import random_gates, random_states, rotate_inv
 
 from consjump.kernels import gate_events as ge
 from consjump.scenes import aliengo
@@ -22,12 +22,6 @@ def arr(x, dtype=float):
 def yaw_angle(d, v):
     a = np.arctan2(d[:, 1], d[:, 0]) - np.arctan2(v[:, 1], v[:, 0])
     return np.abs((a + np.pi) % (2 * np.pi) - np.pi)
-
-
-def random_gates(rng, n):
-    l_out = rng.uniform(0.7, 1.0, n)
-    return np.stack([rng.uniform(1.2, 6, n), rng.uniform(-1.8, 1.8, n), rng.uniform(0.5, 0.63, n), l_out,
-                     l_out - 2 * rng.uniform(0.05, 0.12, n), rng.uniform(0.02, 0.1, n)], 1).astype(np.float32)
 
 
 @pytest.fixture

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 import warp as wp
-from reference import random_states
+from reference import random_gates, random_states
 from tensordict import TensorDict
 
 from consjump.kernels import gate_events as ge
@@ -62,9 +62,7 @@ def test_mirrored_world_observes_the_mirrored_o_h(gate_distance_obs):
     rng = np.random.default_rng(1)
     n, offset = 32, np.array([1.2, 0.3])
     q, qd = random_states(rng, n)
-    l_out = rng.uniform(0.7, 1.0, n)
-    gate = np.stack([rng.uniform(1.2, 6, n), rng.uniform(-1.8, 1.8, n), rng.uniform(0.5, 0.63, n), l_out,
-                     l_out - 0.2, rng.uniform(0.02, 0.1, n)], 1).astype(np.float32)
+    gate = random_gates(rng, n)
     raw = rng.normal(size=(n, 2)).astype(np.float32)  # last raw outputs; the command is raw + offset
     raw_m = (raw + offset) * [1.0, -1.0] - offset  # the mirrored command (v_x, -w_z), as a raw output
     obs = observe(q, qd, gate, raw, gate_distance_obs)
