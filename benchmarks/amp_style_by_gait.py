@@ -14,10 +14,10 @@ import argparse
 from pathlib import Path
 
 import torch
-import warp as wp
 
 from consjump import amp_state
 from consjump.envs.low_level import LowLevelEnv
+from consjump.envs.sim import quiet_warp
 from consjump.evaluation.low_level import LowEvalSuite, gait_statistics, rollout, steady_mask, suite_env_config
 from consjump.motions.library import MotionLibrary
 from consjump.policy import load_low_level_policy
@@ -81,7 +81,7 @@ def main() -> None:
     parser.add_argument("--episode-s", type=float, default=6.0)
     parser.add_argument("--motions", default=None, help="motion library folder or file (default: built-in)")
     args = parser.parse_args()
-    wp.config.quiet = True
+    quiet_warp()
     d = load_discriminator(args.checkpoint)
     dt, rows = policy_scores(d, args.checkpoint, args.trials, args.episode_s)
     print(f"policy {args.checkpoint}, w_z = 0, {args.trials} trials per speed")

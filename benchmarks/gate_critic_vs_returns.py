@@ -18,9 +18,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import warp as wp
 
 from consjump.config import apply_overrides, parse_override
+from consjump.envs.sim import quiet_warp
 from consjump.envs.gate_env import GateEnv, gate_env_config
 from consjump.gate_cli import resolve_low_checkpoint
 from consjump.policy import load_low_level_policy
@@ -28,7 +28,7 @@ from consjump.training.checkpoints import AtomicOnPolicyRunner
 from consjump.training.high_level import high_runner_cfg
 from consjump.training.runs import config_beside
 
-wp.config.quiet = True
+quiet_warp()
 REPO = Path(__file__).resolve().parents[1]
 
 

@@ -11,14 +11,13 @@ from __future__ import annotations
 import argparse
 
 import torch
-import warp as wp
 
+from consjump.envs.sim import quiet_warp
 from consjump.envs.gate_env import GateEnv, gate_env_config, load_high_level_policy
 from consjump.policy import load_low_level_policy
 from consjump.training.symmetry import mirror_gate_batch
 
-wp.config.quiet = True  # Warp otherwise reports every kernel module it loads
-wp.config.log_level = wp.LOG_WARNING
+quiet_warp()
 
 
 def command_asymmetry(ckpt: str, low: str, worlds: int, steps: int, seed: int) -> torch.Tensor:

@@ -28,19 +28,18 @@ import json
 
 import numpy as np
 import torch
-import warp as wp
 
 from consjump.atomic import write_json
 from consjump.config import LowLevelEnvConfig, as_dict
 from consjump.envs.low_level import LowLevelEnv
+from consjump.envs.sim import quiet_warp
 from consjump.evaluation.clearance import BAR_DEPTH_M, cleared_edge, sim_shape_points, world_points
 from consjump.policy import load_low_level_policy
 from consjump.motions.rotations import pitch_of
 from consjump.record import record_low_level
 from consjump.scenes import aliengo
 
-wp.config.quiet = True
-wp.config.log_level = wp.LOG_WARNING
+quiet_warp()
 SETTLE_STEPS = 15  # standing lead-in: zero action while the robot drops from the init height onto its feet
 STEPS_PER_KNOT = 2
 HOLD_STEPS = 45  # the last knot is held this long, through the flight, the landing and LANDED_STEPS after it

@@ -21,14 +21,14 @@ from pathlib import Path
 import torch
 import warp as wp
 
+from consjump.envs.sim import quiet_warp
 from consjump.envs.gate_env import GateEnv, gate_env_config
 from consjump.evaluation.gate_suites import build_suite, run_suite, summarise
 from consjump.kernels.frames import COORDS_PER_WORLD
 from consjump.motions.rotations import yaw_of
 from consjump.policy import load_low_level_policy
 
-wp.config.quiet = True  # Warp otherwise reports every kernel module it loads
-wp.config.log_level = wp.LOG_WARNING
+quiet_warp()
 REPO = Path(__file__).resolve().parents[1]
 HEADING_GAIN = 2.0  # rad/s of yaw-rate command per rad of heading error
 

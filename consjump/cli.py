@@ -117,12 +117,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    import warp as wp
+    from consjump.envs.sim import quiet_warp
 
-    # Warp reports every kernel module it loads; a first run compiles them (about a minute, cached afterwards).
+    # A first run compiles the kernels (about a minute, cached afterwards); --verbose shows each module.
     if not args.verbose:
-        wp.config.quiet = True
-        wp.config.log_level = wp.LOG_WARNING
+        quiet_warp()
     try:
         return args.func(args)
     except (ValueError, FileNotFoundError) as e:

@@ -26,6 +26,12 @@ def resolve_device(name: str) -> wp.context.Device:
         raise ValueError(f"unknown device {name!r} (available: {known})") from e
 
 
+def quiet_warp() -> None:
+    """Silence Warp's report of every kernel module it loads, which buries a script's own output."""
+    wp.config.quiet = True
+    wp.config.log_level = wp.LOG_WARNING
+
+
 @wp.kernel
 def _or_overflow(overflow: wp.array(dtype=wp.int32), acc: wp.array(dtype=wp.int32)):
     w = wp.tid()
