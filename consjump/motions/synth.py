@@ -148,16 +148,16 @@ class Plan:
             moving = np.stack([bx + c * rel[:, 0] - sn * rel[:, 1], by + sn * rel[:, 0] + c * rel[:, 1]], -1)
             b = (np.sin(np.pi * u) ** 2)[:, None]
             xy = (1 - b) * world + b * moving
-            z_lo, z_td = self._hip_z(lo[i], zb_knots)[:, leg], self._hip_z(td[i + 1], zb_knots)[:, leg]
+            z_lo, z_td = self._hip_z(lo[i], zb_knots, [leg])[:, 0], self._hip_z(td[i + 1], zb_knots, [leg])[:, 0]
             tuck = np.maximum(0.0, hip_z[:, leg] - (z_lo + (z_td - z_lo) * u))
             out[:, leg, :2] = np.where(swing[:, None], xy, hold[i])
             out[:, leg, 2] = aliengo.FOOT_RADIUS + np.where(swing, lift[i] * np.sin(np.pi * u) + tuck, 0.0)
         return out
 
-    def _hip_z(self, t: np.ndarray, zb_knots: np.ndarray) -> np.ndarray:
-        """Height (N, 4) of each leg's hip at times t (base height, and the pitch's lever on the hip's forward
-        offset)."""
-        return hermite(t, zb_knots)[:, None] - np.sin(self.pitch(t))[:, None] * aliengo.HIP_OFFSETS[:, 0]
+    def _hip_z(self, t: np.ndarray, zb_knots: np.ndarray, legs=slice(None)) -> np.ndarray:
+        """Height (N, len(legs)) of the chosen legs' hips at times t (base height, and the pitch's lever on the
+        hip's forward offset)."""
+        return hermite(t, zb_knots)[:, None] - np.sin(self.pitch(t))[:, None] * aliengo.HIP_OFFSETS[legs, 0]
 
     def _footholds(self, leg: int, td: np.ndarray, lo: np.ndarray) -> np.ndarray:
         x, y, yaw = self.planar(0.5 * (td + lo))
