@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from consjump.motions import cli, synth
-from consjump.motions import rotations as rot
+from consjump.motions.clip import feet_in_world
 from consjump.motions.validate import (CONTACT_HEIGHT, G, airborne_share, contacts, flight_phases, validate_clip,
                                        violations)
 from consjump.scenes import aliengo
@@ -57,8 +57,7 @@ def test_airborne_share_is_what_the_sampler_draws(default_clips, capsys):
     gen = torch.Generator().manual_seed(0)
     clip = default_clips.sample_clips(n, gen)
     f = default_clips.frames_at(clip, torch.rand(n, generator=gen, dtype=torch.float64) * default_clips.duration[clip])
-    feet = f["root_pos"].numpy()[:, None] + rot.quat_rotate(f["root_quat"].numpy()[:, None],
-                                                            f["foot_pos_base"].numpy().reshape(n, 4, 3))
+    feet = feet_in_world(f["root_pos"].numpy(), f["root_quat"].numpy(), f["foot_pos_base"].numpy().reshape(n, 4, 3))
     drawn = (feet[..., 2] - aliengo.FOOT_RADIUS >= CONTACT_HEIGHT).all(1).mean()
     shares = np.array([airborne_share(c) for c in default_clips.clips])
     weighted = float(default_clips.probabilities.numpy() @ shares)

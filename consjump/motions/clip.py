@@ -28,10 +28,16 @@ from consjump.scenes import aliengo
 SCHEMA = "consjump.motion"
 SCHEMA_VERSION = 1
 QUAT_NORM_TOL = 1e-3
+
 TAGS = ("pace", "trot", "canter", "jump", "turn")
 # Frame quantities that make up an AMP state, in consjump.amp_state's order; the clip and the library's sampler
 # both build states from this one list.
 AMP_STATE_KEYS = ("joint_q", "foot_pos_base", "base_lin_vel", "base_ang_vel", "joint_qd", "base_height")
+
+
+def feet_in_world(root_pos: np.ndarray, root_quat: np.ndarray, foot_pos_base: np.ndarray) -> np.ndarray:
+    """(N, 4, 3) world foot centres from root poses (N, 3), (N, 4 xyzw) and base-frame feet (N, 4, 3)."""
+    return root_pos[:, None] + rot.quat_rotate(root_quat[:, None], foot_pos_base)
 
 
 class MotionFormatError(ValueError):
@@ -144,7 +150,7 @@ class MotionClip:
 
     @cached_property
     def foot_pos_world(self) -> np.ndarray:
-        return self.root_pos[:, None] + rot.quat_rotate(self.root_quat[:, None], self.foot_pos_base)
+        return feet_in_world(self.root_pos, self.root_quat, self.foot_pos_base)
 
     @property
     def base_height(self) -> np.ndarray:
