@@ -19,7 +19,13 @@ from consjump.kernels.gate import (GATE_PARAMS, NUM_BARS, bar_centre_and_half_ex
                                    yaw_alignment)
 from consjump.kernels.observations import write_proprioception
 
-POLICY_DIM = 38  # w 3, g 3, q 12, qd 12, dphi_z 1, d_BG 3, a_H_{t-1} 2, l_out, l_in
+# o_H's layout after the proprioception (w 3, g 3, q 12, qd 12 at 0 .. 29, as the low level's): where each value
+# starts.
+YAW_ALIGNMENT = 30  # dphi_z
+GATE_DIRECTION = 31  # d_BG, 3
+LAST_ACTION = 34  # a_H_{t-1}: v_x, w_z
+GATE_SIZE = 36  # l_out, l_in
+POLICY_DIM = 38
 CRITIC_DIM = 41  # + base linear velocity (world frame)
 NUM_ACTIONS = 2  # (v_x_cmd, w_z_cmd)
 # With GateEnvConfig.gate_distance_obs (our extension, off by default) o_H gains one value at this index, the
@@ -387,12 +393,12 @@ def high_level_observations(
     v = base_lin_vel_world(joint_qd, w)
     d = gate_direction(joint_q, gate, w)
     for i in range(3):
-        policy_obs[w, 31 + i] = d[i]
-    policy_obs[w, 30] = yaw_alignment(d, v, base_heading(joint_q, w))
-    policy_obs[w, 34] = last_actions[w, 0]
-    policy_obs[w, 35] = last_actions[w, 1]
-    policy_obs[w, 36] = gate[w, 3]
-    policy_obs[w, 37] = gate[w, 4]
+        policy_obs[w, GATE_DIRECTION + i] = d[i]
+    policy_obs[w, YAW_ALIGNMENT] = yaw_alignment(d, v, base_heading(joint_q, w))
+    for i in range(NUM_ACTIONS):
+        policy_obs[w, LAST_ACTION + i] = last_actions[w, i]
+    policy_obs[w, GATE_SIZE] = gate[w, 3]
+    policy_obs[w, GATE_SIZE + 1] = gate[w, 4]
     n = POLICY_DIM
     if gate_distance_obs != 0:
         policy_obs[w, GATE_DISTANCE] = wp.length(wp.vec3(gate[w, 0], gate[w, 1], gate[w, 2]) - base_pos(joint_q, w))

@@ -24,7 +24,7 @@ from consjump.scenes import aliengo
 LEG_MIRROR = (1, 0, 3, 2)  # FL <-> FR, RL <-> RR, in aliengo.LEG_NAMES order
 SYMMETRY_FUNC = "consjump.training.symmetry:mirror_gate_batch"
 ACTION_W_Z = 1  # the action's w_z, after v_x
-LAST_ACTION_W_Z = 35  # o_H's a_H_{t-1}: v_x at 34, w_z at 35 (kernels/gate_events.py)
+LAST_ACTION_W_Z = ge.LAST_ACTION + ACTION_W_Z  # o_H's a_H_{t-1}
 
 
 def joint_mirror() -> tuple[list[int], list[float]]:
@@ -38,8 +38,10 @@ def joint_mirror() -> tuple[list[int], list[float]]:
 def observation_mirror(gate_distance_obs: bool, critic: bool) -> tuple[list[int], list[float]]:
     """Source index and sign of each value of the mirrored o_H (critic: with the base velocity after it)."""
     j_index, j_sign = joint_mirror()
-    index = [0, 1, 2, 3, 4, 5] + [6 + i for i in j_index] + [18 + i for i in j_index] + list(range(30, ge.POLICY_DIM))
-    sign = [-1.0, 1.0, -1.0, 1.0, -1.0, 1.0] + j_sign + j_sign + [1.0, 1.0, -1.0, 1.0, 1.0, -1.0, 1.0, 1.0]
+    index = [0, 1, 2, 3, 4, 5] + [6 + i for i in j_index] + [18 + i for i in j_index]
+    sign = [-1.0, 1.0, -1.0, 1.0, -1.0, 1.0] + j_sign + j_sign
+    index += list(range(ge.YAW_ALIGNMENT, ge.POLICY_DIM))  # dphi_z, d_BG, a_H_{t-1}, l_out, l_in
+    sign += [1.0, 1.0, -1.0, 1.0, 1.0, -1.0, 1.0, 1.0]
     if gate_distance_obs:
         index.append(ge.GATE_DISTANCE)
         sign.append(1.0)
