@@ -20,8 +20,8 @@ import numpy as np
 import torch
 
 from consjump.config import apply_overrides, parse_override
-from consjump.envs.sim import quiet_warp
 from consjump.envs.gate_env import GateEnv, gate_env_config
+from consjump.envs.sim import quiet_warp
 from consjump.gate_cli import resolve_low_checkpoint
 from consjump.policy import load_low_level_policy
 from consjump.training.checkpoints import AtomicOnPolicyRunner

@@ -12,8 +12,8 @@ import argparse
 
 import torch
 
-from consjump.envs.sim import quiet_warp
 from consjump.envs.gate_env import GateEnv, gate_env_config, load_high_level_policy
+from consjump.envs.sim import quiet_warp
 from consjump.policy import load_low_level_policy
 from consjump.training.symmetry import mirror_gate_batch
 

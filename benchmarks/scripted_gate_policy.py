@@ -21,8 +21,8 @@ from pathlib import Path
 import torch
 import warp as wp
 
-from consjump.envs.sim import quiet_warp
 from consjump.envs.gate_env import GateEnv, gate_env_config
+from consjump.envs.sim import quiet_warp
 from consjump.evaluation.gate_suites import build_suite, run_suite, summarise
 from consjump.kernels.frames import COORDS_PER_WORLD
 from consjump.motions.rotations import yaw_of
