@@ -14,6 +14,7 @@ import torch
 
 from consjump.envs.gate_env import GateEnv, gate_env_config, load_high_level_policy
 from consjump.envs.sim import quiet_warp
+from consjump.gate_cli import resolve_low_checkpoint
 from consjump.policy import load_low_level_policy
 from consjump.training.symmetry import mirror_gate_batch
 
@@ -42,13 +43,13 @@ def command_asymmetry(ckpt: str, low: str, worlds: int, steps: int, seed: int) -
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("checkpoints", nargs="+")
-    p.add_argument("--low", default="checkpoints/low/policy.pt")
+    p.add_argument("--low", default=None, help="frozen low level (default: the one each gate policy was trained over)")
     p.add_argument("--worlds", type=int, default=64)
     p.add_argument("--steps", type=int, default=40, help="high-level steps (10 Hz) of the rollout")
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
     for ckpt in args.checkpoints:
-        gap = command_asymmetry(ckpt, args.low, args.worlds, args.steps, args.seed)
+        gap = command_asymmetry(ckpt, resolve_low_checkpoint(ckpt, args.low), args.worlds, args.steps, args.seed)
         print(f"{ckpt}: |command on the mirror image - mirrored command| over {len(gap)} states: mean v_x "
               f"{gap[:, 0].mean():.3f} m/s, w_z {gap[:, 1].mean():.3f} rad/s; 95th percentile "
               f"{gap[:, 0].quantile(0.95):.3f} m/s, {gap[:, 1].quantile(0.95):.3f} rad/s")
