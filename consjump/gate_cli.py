@@ -41,8 +41,9 @@ def add_train_high_args(p: argparse.ArgumentParser) -> None:
                         "critic trained on other rewards, e.g. another rewards.scale, would mislead the actor)")
     p.add_argument("--symmetry", choices=("off", "augment", "mirror-loss"), default="off",
                    help="the task's left-right symmetry (consjump.training.symmetry): mirrored samples in every "
-                        "mini-batch (augment), or an auxiliary loss holding the actor to act alike on both sides "
-                        "(mirror-loss, weight --mirror-loss-coeff)")
+                        "mini-batch (augment: for training from scratch; resumed from a lopsided policy it made the "
+                        "gap wider, TRAINING.md session 21), or an auxiliary loss holding the actor to act alike on "
+                        "both sides (mirror-loss, weight --mirror-loss-coeff)")
     p.add_argument("--mirror-loss-coeff", type=float, default=None,
                    help="weight of the --symmetry mirror-loss term (default 1)")
 
