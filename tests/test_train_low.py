@@ -79,3 +79,36 @@ def test_reset_action_std_sets_the_sampling_noise(std_type):
     for bad in ([0.1, 0.2, 0.3], [0.0]):
         with pytest.raises(ValueError, match="--reset-action-std: give 1 or 2 positive values"):
             set_action_std(runner, bad)
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_a_stop_signal_saves_the_current_iteration(tmp_path, sig):
+    """Ctrl-C and SIGTERM (`kill`, `timeout`, a scheduler's pre-emption) both end `learn` with model_<it>.pt in the
+    run folder; the process's own SIGTERM handler is back afterwards, and a rank without a run folder saves nothing."""
+    import signal
+    import time
+    from types import SimpleNamespace
+
+    from consjump.training.runs import learn
+
+    saved = []
+
+    def stopped_learn(num_learning_iterations):
+        runner.current_learning_iteration = 12
+        os.kill(os.getpid(), getattr(signal, sig))
+        time.sleep(2)  # the handler interrupts this sleep
+        raise AssertionError("the signal did not stop training")
+
+    def outside_learn(signum, frame):  # the process's own handler, which learn must set aside and put back
+        raise AssertionError("SIGTERM reached the handler outside learn")
+
+    runner = SimpleNamespace(device="cpu", current_learning_iteration=0, learn=stopped_learn, save=saved.append)
+    before = signal.signal(signal.SIGTERM, outside_learn)
+    try:
+        learn(runner, str(tmp_path), 100, None)
+        assert saved == [os.path.join(str(tmp_path), "model_12.pt")]
+        assert signal.getsignal(signal.SIGTERM) is outside_learn
+        learn(runner, None, 100, None)
+        assert len(saved) == 1
+    finally:
+        signal.signal(signal.SIGTERM, before)

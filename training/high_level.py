@@ -37,7 +37,8 @@ def train_high(
     fresh_critic: bool = False,
 ) -> str | None:
     """Train (or resume from a checkpoint into a new run folder); returns the run folder (None on ranks > 0 of a
-    multi-GPU run, which write nothing). Ctrl-C saves model_<it>.pt of the iteration reached before it stops."""
+    multi-GPU run, which write nothing). Ctrl-C or SIGTERM saves model_<it>.pt of the iteration reached before it
+    stops."""
     if max_iterations <= 0:
         raise ValueError(f"--max-iterations must be positive, got {max_iterations}")
     if fresh_critic and resume_from is None:

@@ -1,5 +1,5 @@
-"""Run folders, resume resolution, config dumps, Ctrl-C-safe learning and multi-GPU launching, shared by every
-trainer.
+"""Run folders, resume resolution, config dumps, learning that a stop signal ends with a checkpoint, and multi-GPU
+launching, shared by every trainer.
 
 Layout, as legged_gym users expect: logs/<task>/<YYYY-mm-dd_HH-MM-SS>_<name>/ with model_<it>.pt,
 config.json (the resolved configs) and TensorBoard events.
@@ -16,8 +16,11 @@ import glob
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
+import threading
+from contextlib import contextmanager
 
 import torch
 
@@ -128,12 +131,31 @@ def set_action_std(runner, std: list[float]) -> None:
 FRESH_CRITIC_LOAD = {"actor": True, "critic": False, "optimizer": False, "iteration": True}
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+@contextmanager
+def on_sigterm(handler):
+    """Run the block with `handler` for SIGTERM (`kill`, `timeout`'s default, a scheduler's pre-emption notice), then
+    put the previous handler back. Only the main thread may set handlers, and one installed outside Python
+    (getsignal gives None) cannot be put back; in both cases the block runs unchanged."""
+    if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGTERM) is None:
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def learn(runner, run_dir: str | None, iterations: int, resume_from: str | None,
           action_std: list[float] | None = None, fresh_critic: bool = False) -> None:
-    """runner.learn with resume (the loaded iteration is not repeated) and a checkpoint on Ctrl-C into run_dir (rank
-    0's; None on the other ranks, which stop without saving). Every rank loads resume_from, so all start alike;
-    action_std, if given, then replaces the policy's action noise (set_action_std); fresh_critic keeps only the
-    actor of resume_from (FRESH_CRITIC_LOAD), for a critic trained on other rewards."""
+    """runner.learn with resume (the loaded iteration is not repeated) and a checkpoint on Ctrl-C or SIGTERM into
+    run_dir (rank 0's; None on the other ranks, which stop without saving). Every rank loads resume_from, so all
+    start alike; action_std, if given, then replaces the policy's action noise (set_action_std); fresh_critic keeps
+    only the actor of resume_from (FRESH_CRITIC_LOAD), for a critic trained on other rewards."""
     if str(runner.device).startswith("cuda"):
         # TF32 matmuls: the PPO and discriminator updates are most of an iteration's time on the GPU, and RL
         # gradients do not need full FP32 mantissas (Isaac Lab's trainers leave this to the user; we choose it).
@@ -145,7 +167,8 @@ def learn(runner, run_dir: str | None, iterations: int, resume_from: str | None,
     if action_std is not None:
         set_action_std(runner, action_std)
     try:
-        runner.learn(num_learning_iterations=iterations)
+        with on_sigterm(_interrupt):  # SIGTERM ends training as Ctrl-C does, with the checkpoint below
+            runner.learn(num_learning_iterations=iterations)
     except KeyboardInterrupt:
         if run_dir is None:
             return
@@ -215,7 +238,8 @@ def _relaunch_through_torchrun(num_gpus: int) -> int:
                          + (f" (CUDA_VISIBLE_DEVICES={shown})" if shown is not None else ""))
     cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", f"--nproc_per_node={num_gpus}",
            "-m", "consjump", *sys.argv[1:], "--device", "cuda"]
-    with subprocess.Popen(cmd) as proc:
+    # A SIGTERM reaches only this process: hand it to torchrun, which passes it on to the ranks (learn).
+    with subprocess.Popen(cmd) as proc, on_sigterm(lambda signum, frame: proc.send_signal(signal.SIGTERM)):
         while True:
             try:
                 return proc.wait()
