@@ -17,17 +17,16 @@ from consjump.kernels.frames import (
 )
 from consjump.kernels.gate import (GATE_PARAMS, NUM_BARS, bar_centre_and_half_extents, gate_direction,
                                    yaw_alignment)
-from consjump.kernels.observations import write_proprioception
+from consjump.kernels.observations import PROPRIO_DIM, write_proprioception
 
-# o_H's layout after the proprioception (w 3, g 3, q 12, qd 12 at 0 .. 29, as the low level's): where each value
-# starts.
-YAW_ALIGNMENT = 30  # dphi_z
-GATE_DIRECTION = 31  # d_BG, 3
-LAST_ACTION = 34  # a_H_{t-1}: v_x, w_z
-GATE_SIZE = 36  # l_out, l_in
-POLICY_DIM = 38
-CRITIC_DIM = 41  # + base linear velocity (world frame)
 NUM_ACTIONS = 2  # (v_x_cmd, w_z_cmd)
+# o_H's layout after the proprioception (w 3, g 3, q 12, qd 12, as the low level's): where each value starts.
+YAW_ALIGNMENT = PROPRIO_DIM  # dphi_z
+GATE_DIRECTION = YAW_ALIGNMENT + 1  # d_BG, 3
+LAST_ACTION = GATE_DIRECTION + 3  # a_H_{t-1}: v_x, w_z
+GATE_SIZE = LAST_ACTION + NUM_ACTIONS  # l_out, l_in
+POLICY_DIM = GATE_SIZE + 2  # 38
+CRITIC_DIM = POLICY_DIM + 3  # + base linear velocity (world frame): 41
 # With GateEnvConfig.gate_distance_obs (our extension, off by default) o_H gains one value at this index, the
 # distance base -> gate centre, and the critic's base velocity moves up by one.
 GATE_DISTANCE = POLICY_DIM
