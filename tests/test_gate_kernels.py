@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 import warp as wp
+from kernel_calls import high_level_observations
 from reference import random_gates, random_states, rotate_inv
 
 from consjump.kernels import gate_events as ge
@@ -35,11 +36,7 @@ def test_high_level_observation_matches_numpy(rng, gate_distance_obs):
     q, qd = random_states(rng, n)
     gate = random_gates(rng, n)
     last = rng.normal(size=(n, 2)).astype(np.float32)
-    pol = wp.zeros((n, ge.policy_dim(gate_distance_obs)), dtype=float, device=DEV)
-    cri = wp.zeros((n, ge.critic_dim(gate_distance_obs)), dtype=float, device=DEV)
-    wp.launch(ge.high_level_observations, n, [arr(q.ravel()), arr(qd.ravel()),
-                                              arr(aliengo.NOMINAL_Q.astype(np.float32)), arr(gate), arr(last),
-                                              int(gate_distance_obs), pol, cri], device=DEV)
+    pol, cri = high_level_observations(q, qd, gate, last, gate_distance_obs)
     quat = q[:, 3:7]
     rel = gate[:, :3] - q[:, :3]
     d = rel / np.linalg.norm(rel, axis=1, keepdims=True)
@@ -49,8 +46,8 @@ def test_high_level_observation_matches_numpy(rng, gate_distance_obs):
     assert ref.shape[1] == ge.POLICY_DIM == 38
     if gate_distance_obs:  # SPEC's 38 values, then the distance to the gate centre
         ref = np.concatenate([ref, np.linalg.norm(rel, axis=1, keepdims=True)], 1)
-    np.testing.assert_allclose(pol.numpy(), ref, rtol=1e-4, atol=1e-4)
-    np.testing.assert_allclose(cri.numpy(), np.concatenate([ref, qd[:, :3]], 1), rtol=1e-4, atol=1e-4)
+    np.testing.assert_allclose(pol, ref, rtol=1e-4, atol=1e-4)
+    np.testing.assert_allclose(cri, np.concatenate([ref, qd[:, :3]], 1), rtol=1e-4, atol=1e-4)
 
 
 def test_staged_pose_facing_the_gate():
@@ -64,12 +61,8 @@ def test_staged_pose_facing_the_gate():
     qd[0, 0] = 1.0
     qd[1, 1] = 1.0
     gate = np.tile([3.0, 0.0, 0.4, 0.9, 0.7, 0.05], (3, 1)).astype(np.float32)
-    pol = wp.zeros((3, ge.POLICY_DIM), dtype=float, device=DEV)
-    cri = wp.zeros((3, ge.CRITIC_DIM), dtype=float, device=DEV)
-    wp.launch(ge.high_level_observations, 3, [arr(q.ravel()), arr(qd.ravel()),
-                                              arr(aliengo.NOMINAL_Q.astype(np.float32)), arr(gate),
-                                              arr(np.zeros((3, 2), np.float32)), 0, pol, cri], device=DEV)
-    o = pol.numpy()
+    o, _ = high_level_observations(q, qd, gate, np.zeros((3, 2)))
+    assert o.shape[1] == ge.POLICY_DIM
     np.testing.assert_allclose(o[:, 3:6], [[0, 0, -1]] * 3, atol=1e-6)
     np.testing.assert_allclose(o[:, 6:18], 0.0, atol=1e-6)
     np.testing.assert_allclose(o[:, 31:34], [[1, 0, 0]] * 3, atol=1e-6)

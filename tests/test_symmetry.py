@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import torch
-import warp as wp
+from kernel_calls import high_level_observations
 from reference import random_gates, random_states
 from tensordict import TensorDict
 
@@ -16,7 +16,6 @@ from consjump.kinematics import foot_positions_base
 from consjump.scenes import aliengo
 from consjump.training.symmetry import LEG_MIRROR, joint_mirror, mirror_gate_batch, symmetry_cfg
 
-DEV = "cpu"
 REFLECT_Y = np.array([1.0, -1.0, 1.0])
 
 
@@ -40,14 +39,8 @@ def mirror_world(q, qd, gate):
 
 
 def observe(q, qd, gate, last, gate_distance_obs):
-    n = len(q)
-    pol = wp.zeros((n, ge.policy_dim(gate_distance_obs)), dtype=float, device=DEV)
-    cri = wp.zeros((n, ge.critic_dim(gate_distance_obs)), dtype=float, device=DEV)
-    arr = lambda x: wp.array(np.ascontiguousarray(x, np.float32), dtype=float, device=DEV)  # noqa: E731
-    wp.launch(ge.high_level_observations, n, [arr(q.ravel()), arr(qd.ravel()), arr(aliengo.NOMINAL_Q), arr(gate),
-                                              arr(last), int(gate_distance_obs), pol, cri], device=DEV)
-    return TensorDict({"policy": torch.from_numpy(pol.numpy()), "critic": torch.from_numpy(cri.numpy())},
-                      batch_size=[n])
+    pol, cri = high_level_observations(q, qd, gate, last, gate_distance_obs)
+    return TensorDict({"policy": torch.from_numpy(pol), "critic": torch.from_numpy(cri)}, batch_size=[len(q)])
 
 
 def test_joint_mirror_puts_each_foot_at_the_mirror_of_its_twin():

@@ -1,0 +1,22 @@
+"""Staged launches of the task kernels that several test modules drive with numpy states (CPU)."""
+
+import numpy as np
+import warp as wp
+
+from consjump.kernels import gate_events as ge
+from consjump.scenes import aliengo
+
+
+def floats(x: np.ndarray, device: str = "cpu") -> wp.array:
+    return wp.array(np.ascontiguousarray(x, np.float32), dtype=float, device=device)
+
+
+def high_level_observations(q, qd, gate, last_actions, gate_distance_obs=False):
+    """o_H (policy) and the critic's observation of n worlds, as numpy arrays, from the kernel the gate env runs."""
+    n = len(q)
+    policy = wp.zeros((n, ge.policy_dim(gate_distance_obs)), dtype=float, device="cpu")
+    critic = wp.zeros((n, ge.critic_dim(gate_distance_obs)), dtype=float, device="cpu")
+    wp.launch(ge.high_level_observations, n, [floats(np.ravel(q)), floats(np.ravel(qd)), floats(aliengo.NOMINAL_Q),
+                                              floats(gate), floats(last_actions), int(gate_distance_obs), policy,
+                                              critic], device="cpu")
+    return policy.numpy(), critic.numpy()
