@@ -20,8 +20,12 @@ from consjump.kernels.frames import (
 POLICY_DIM = 45
 CRITIC_DIM = 48
 
-
-PROPRIO_DIM = 30
+# Proprioception, the first values of both levels' observations: where each term starts.
+BASE_ANG_VEL = 0  # 3, base frame
+GRAVITY = BASE_ANG_VEL + 3  # 3, projected
+JOINT_POS = GRAVITY + 3  # 12, q - q_nominal
+JOINT_VEL = JOINT_POS + 12  # 12
+PROPRIO_DIM = JOINT_VEL + 12  # 30
 
 
 @wp.func
@@ -32,17 +36,17 @@ def write_proprioception(
     obs: wp.array2d(dtype=float),
     w: int,
 ):
-    """obs[w, 0:30] = base angular velocity (base frame), projected gravity, q - q_nominal, qd: the proprioception
-    both levels observe, in the same order."""
+    """obs[w, 0:PROPRIO_DIM] = base angular velocity (base frame), projected gravity, q - q_nominal, qd: the
+    proprioception both levels observe, in the same order."""
     q = base_quat(joint_q, w)
     ang = wp.quat_rotate_inv(q, base_ang_vel_world(joint_qd, w))
     g = projected_gravity(q)
     for i in range(3):
-        obs[w, i] = ang[i]
-        obs[w, 3 + i] = g[i]
+        obs[w, BASE_ANG_VEL + i] = ang[i]
+        obs[w, GRAVITY + i] = g[i]
     for j in range(12):
-        obs[w, 6 + j] = joint_pos(joint_q, w, j) - nominal_q[j]
-        obs[w, 18 + j] = joint_vel(joint_qd, w, j)
+        obs[w, JOINT_POS + j] = joint_pos(joint_q, w, j) - nominal_q[j]
+        obs[w, JOINT_VEL + j] = joint_vel(joint_qd, w, j)
 
 
 @wp.kernel

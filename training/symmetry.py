@@ -19,6 +19,7 @@ import torch
 from tensordict import TensorDict
 
 from consjump.kernels import gate_events as ge
+from consjump.kernels.observations import BASE_ANG_VEL, GRAVITY, JOINT_POS, JOINT_VEL
 from consjump.scenes import aliengo
 
 LEG_MIRROR = (1, 0, 3, 2)  # FL <-> FR, RL <-> RR, in aliengo.LEG_NAMES order
@@ -38,8 +39,9 @@ def joint_mirror() -> tuple[list[int], list[float]]:
 def observation_mirror(gate_distance_obs: bool, critic: bool) -> tuple[list[int], list[float]]:
     """Source index and sign of each value of the mirrored o_H (critic: with the base velocity after it)."""
     j_index, j_sign = joint_mirror()
-    index = [0, 1, 2, 3, 4, 5] + [6 + i for i in j_index] + [18 + i for i in j_index]
-    sign = [-1.0, 1.0, -1.0, 1.0, -1.0, 1.0] + j_sign + j_sign
+    index = [BASE_ANG_VEL + i for i in range(3)] + [GRAVITY + i for i in range(3)]
+    index += [JOINT_POS + i for i in j_index] + [JOINT_VEL + i for i in j_index]
+    sign = [-1.0, 1.0, -1.0, 1.0, -1.0, 1.0] + j_sign + j_sign  # axial (-x, y, -z), then polar (x, -y, z)
     index += list(range(ge.YAW_ALIGNMENT, ge.POLICY_DIM))  # dphi_z, d_BG, a_H_{t-1}, l_out, l_in
     sign += [1.0, 1.0, -1.0, 1.0, 1.0, -1.0, 1.0, 1.0]
     if gate_distance_obs:
