@@ -4,6 +4,7 @@
 # Each arm is gpu_train_chunk.sh with its own KEEP folder (/tmp/keep_a, /tmp/keep_b), so later calls resume each
 # arm from its own newest checkpoint.
 #   LOW        the low level both arms start from (default checkpoints/low/policy.pt); used while an arm has none kept
+#   LOW_A, LOW_B  an arm's own start instead (e.g. its checkpoint from an earlier machine, carried back in)
 #   A_EXTRA    `train low` arguments of arm a;  B_EXTRA  those of arm b
 #   NUM_ENVS   worlds per arm (default 4096);  BUDGET_S  seconds per chunk
 # Results: each arm's gpu_train_chunk.sh outputs, packed into $OUT/results_<arm>.tgz.
@@ -17,7 +18,7 @@ kept() { ls "$1"/low/*/model_*.pt >/dev/null 2>&1; }
 # shellcheck source=side_by_side.sh
 source "$HERE/side_by_side.sh"
 chunk() {  # chunk ARM EXTRA
-  local resume; resume=$(kept "/tmp/keep_$1" || echo "$LOW")
+  local start="LOW_${1^^}" resume; resume=$(kept "/tmp/keep_$1" || echo "${!start:-$LOW}")
   OUT=$STAGE/$1 KEEP=/tmp/keep_$1 TASK=low RESUME=$resume ARGS="$2" bash "$HERE/gpu_train_chunk.sh"
 }
 chunk_a() { chunk a "${A_EXTRA:-}"; }
