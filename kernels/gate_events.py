@@ -17,6 +17,7 @@ from consjump.kernels.frames import (
 )
 from consjump.kernels.gate import (GATE_PARAMS, NUM_BARS, bar_centre_and_half_extents, gate_direction,
                                    yaw_alignment)
+from consjump.kernels.observations import COMMAND as LOW_LEVEL_COMMAND
 from consjump.kernels.observations import PROPRIO_DIM, write_proprioception
 
 NUM_ACTIONS = 2  # (v_x_cmd, w_z_cmd)
@@ -151,15 +152,15 @@ def begin_step(
 @wp.kernel
 def hold_command(held: wp.array2d(dtype=float), commands: wp.array2d(dtype=float),
                  low_obs: wp.array2d(dtype=float)):
-    """Write (v_x, 0, w_z) into the low level's command and into its policy observation (columns 42:45), which
-    was assembled at the end of the previous low-level step, possibly with an older command."""
+    """Write (v_x, 0, w_z) into the low level's command and into its policy observation's command, which was
+    assembled at the end of the previous low-level step, possibly with an older command."""
     w = wp.tid()
     commands[w, 0] = held[w, 0]
     commands[w, 1] = 0.0
     commands[w, 2] = held[w, 1]
-    low_obs[w, 42] = held[w, 0]
-    low_obs[w, 43] = 0.0
-    low_obs[w, 44] = held[w, 1]
+    low_obs[w, LOW_LEVEL_COMMAND] = held[w, 0]
+    low_obs[w, LOW_LEVEL_COMMAND + 1] = 0.0
+    low_obs[w, LOW_LEVEL_COMMAND + 2] = held[w, 1]
 
 
 @wp.func

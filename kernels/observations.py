@@ -17,15 +17,17 @@ from consjump.kernels.frames import (
     projected_gravity,
 )
 
-POLICY_DIM = 45
-CRITIC_DIM = 48
-
-# Proprioception, the first values of both levels' observations: where each term starts.
+# Where each term starts. Proprioception comes first in both levels' observations.
 BASE_ANG_VEL = 0  # 3, base frame
 GRAVITY = BASE_ANG_VEL + 3  # 3, projected
 JOINT_POS = GRAVITY + 3  # 12, q - q_nominal
 JOINT_VEL = JOINT_POS + 12  # 12
 PROPRIO_DIM = JOINT_VEL + 12  # 30
+LAST_ACTIONS = PROPRIO_DIM  # 12
+COMMAND = LAST_ACTIONS + 12  # v_x, v_y, w_z
+POLICY_DIM = COMMAND + 3  # 45
+BASE_LIN_VEL = POLICY_DIM  # 3, base frame, the critic's only
+CRITIC_DIM = BASE_LIN_VEL + 3  # 48
 
 
 @wp.func
@@ -63,13 +65,13 @@ def low_level_observations(
     write_proprioception(joint_q, joint_qd, nominal_q, policy_obs, w)
     lin = wp.quat_rotate_inv(base_quat(joint_q, w), base_lin_vel_world(joint_qd, w))
     for i in range(3):
-        policy_obs[w, 42 + i] = commands[w, i]
+        policy_obs[w, COMMAND + i] = commands[w, i]
     for j in range(12):
-        policy_obs[w, PROPRIO_DIM + j] = last_actions[w, j]
+        policy_obs[w, LAST_ACTIONS + j] = last_actions[w, j]
     for i in range(POLICY_DIM):
         critic_obs[w, i] = policy_obs[w, i]
     for i in range(3):
-        critic_obs[w, POLICY_DIM + i] = lin[i]
+        critic_obs[w, BASE_LIN_VEL + i] = lin[i]
 
 
 @wp.kernel

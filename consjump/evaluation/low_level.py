@@ -33,6 +33,7 @@ import warp as wp
 from consjump.atomic import write_json
 from consjump.config import LowLevelEnvConfig, apply_overrides
 from consjump.envs.low_level import LowLevelEnv
+from consjump.kernels import observations
 from consjump.perception.image_io import write_png
 from consjump.perception.plotting import line_chart
 from consjump.scenes import aliengo
@@ -43,11 +44,11 @@ PAIRS = {
     "diagonal": ((0, 3), (1, 2)),  # FL-RR, FR-RL: in phase = trot
     "front_rear": ((0, 1), (2, 3)),  # FL-FR, RL-RR: in phase = bound / pronk
 }
-# Observation layout of consjump.kernels.observations: policy [0:3] base angular velocity (base frame), [42:45]
-# command; critic [45:48] base linear velocity (base frame), the quantities the tracking rewards use.
-_POLICY_ANG_VEL_Z = 2
-_POLICY_COMMAND = slice(42, 45)
-_CRITIC_LIN_VEL_XY = slice(45, 47)
+# The observation values the tracking rewards use (consjump.kernels.observations' layout): the policy's base angular
+# velocity and command, the critic's base linear velocity (all in the base frame).
+_POLICY_ANG_VEL_Z = observations.BASE_ANG_VEL + 2
+_POLICY_COMMAND = slice(observations.COMMAND, observations.COMMAND + 3)
+_CRITIC_LIN_VEL_XY = slice(observations.BASE_LIN_VEL, observations.BASE_LIN_VEL + 2)
 V_X_GRID = (0.0, 2.4, 0.2)  # m/s: start, stop (included), step; the issue's bins
 W_Z_GRID = (-1.5, 1.5, 0.5)  # rad/s
 
