@@ -7,8 +7,8 @@ from consjump.kernels import gate_events as ge
 from consjump.scenes import aliengo
 
 
-def floats(x: np.ndarray, device: str = "cpu") -> wp.array:
-    return wp.array(np.ascontiguousarray(x, np.float32), dtype=float, device=device)
+def floats(x: np.ndarray) -> wp.array:
+    return wp.array(np.ascontiguousarray(x, np.float32), dtype=float, device="cpu")
 
 
 def high_level_observations(q, qd, gate, last_actions, gate_distance_obs=False):
