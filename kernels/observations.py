@@ -7,6 +7,7 @@ AMP state (43): see consjump.amp_state.
 
 import warp as wp
 
+from consjump import amp_state as amp_layout
 from consjump.kernels.frames import (
     base_ang_vel_world,
     base_lin_vel_world,
@@ -28,6 +29,14 @@ COMMAND = LAST_ACTIONS + 12  # v_x, v_y, w_z
 POLICY_DIM = COMMAND + 3  # 45
 BASE_LIN_VEL = POLICY_DIM  # 3, base frame, the critic's only
 CRITIC_DIM = BASE_LIN_VEL + 3  # 48
+
+# consjump.amp_state's layout as the first index of each term, the form a kernel can index with.
+AMP_JOINT_POS = amp_layout.JOINT_POS.start
+AMP_FOOT_POS_BASE = amp_layout.FOOT_POS_BASE.start
+AMP_BASE_LIN_VEL = amp_layout.BASE_LIN_VEL.start
+AMP_BASE_ANG_VEL = amp_layout.BASE_ANG_VEL.start
+AMP_JOINT_VEL = amp_layout.JOINT_VEL.start
+AMP_BASE_HEIGHT = amp_layout.BASE_HEIGHT.start
 
 
 @wp.func
@@ -86,13 +95,13 @@ def amp_state(
     lin = wp.quat_rotate_inv(q, base_lin_vel_world(joint_qd, w))
     ang = wp.quat_rotate_inv(q, base_ang_vel_world(joint_qd, w))
     for j in range(12):
-        out[w, j] = joint_pos(joint_q, w, j)
-        out[w, 30 + j] = joint_vel(joint_qd, w, j)
+        out[w, AMP_JOINT_POS + j] = joint_pos(joint_q, w, j)
+        out[w, AMP_JOINT_VEL + j] = joint_vel(joint_qd, w, j)
     for k in range(4):
         p = foot_pos_base[w, k]
         for i in range(3):
-            out[w, 12 + 3 * k + i] = p[i]
+            out[w, AMP_FOOT_POS_BASE + 3 * k + i] = p[i]
     for i in range(3):
-        out[w, 24 + i] = lin[i]
-        out[w, 27 + i] = ang[i]
-    out[w, 42] = base_pos(joint_q, w)[2]
+        out[w, AMP_BASE_LIN_VEL + i] = lin[i]
+        out[w, AMP_BASE_ANG_VEL + i] = ang[i]
+    out[w, AMP_BASE_HEIGHT] = base_pos(joint_q, w)[2]
