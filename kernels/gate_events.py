@@ -17,8 +17,7 @@ from consjump.kernels.frames import (
 )
 from consjump.kernels.gate import (GATE_PARAMS, NUM_BARS, bar_centre_and_half_extents, gate_direction,
                                    yaw_alignment)
-from consjump.kernels.observations import COMMAND as LOW_LEVEL_COMMAND
-from consjump.kernels.observations import PROPRIO_DIM, write_proprioception
+from consjump.kernels.observations import COMMAND as LOW_LEVEL_COMMAND, PROPRIO_DIM, write_proprioception
 
 NUM_ACTIONS = 2  # (v_x_cmd, w_z_cmd)
 # o_H's layout after the proprioception (w 3, g 3, q 12, qd 12, as the low level's): where each value starts.
