@@ -7,8 +7,9 @@ from consjump.kernels import gate_events as ge
 from consjump.scenes import aliengo
 
 
-def floats(x: np.ndarray) -> wp.array:
-    return wp.array(np.ascontiguousarray(x, np.float32), dtype=float, device="cpu")
+def arr(x, dtype=float) -> wp.array:
+    """A CPU Warp array of x, the form the kernels take."""
+    return wp.array(np.ascontiguousarray(x), dtype=dtype, device="cpu")
 
 
 def high_level_observations(q, qd, gate, last_actions, gate_distance_obs=False):
@@ -16,7 +17,6 @@ def high_level_observations(q, qd, gate, last_actions, gate_distance_obs=False):
     n = len(q)
     policy = wp.zeros((n, ge.policy_dim(gate_distance_obs)), dtype=float, device="cpu")
     critic = wp.zeros((n, ge.critic_dim(gate_distance_obs)), dtype=float, device="cpu")
-    wp.launch(ge.high_level_observations, n, [floats(np.ravel(q)), floats(np.ravel(qd)), floats(aliengo.NOMINAL_Q),
-                                              floats(gate), floats(last_actions), int(gate_distance_obs), policy,
-                                              critic], device="cpu")
+    wp.launch(ge.high_level_observations, n, [arr(np.ravel(q)), arr(np.ravel(qd)), arr(aliengo.NOMINAL_Q), arr(gate),
+                                              arr(last_actions), int(gate_distance_obs), policy, critic], device="cpu")
     return policy.numpy(), critic.numpy()

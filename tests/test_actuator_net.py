@@ -13,15 +13,12 @@ from consjump.config import LowLevelEnvConfig
 from consjump.envs.low_level import LowLevelEnv
 from consjump.kernels import actuator
 from consjump.scenes import aliengo
+from tests.kernel_calls import arr
 from tests.reference import motor_clip, random_states
 
 N = 32
 DEV = "cpu"
 MOTOR_LIMITS = np.stack([aliengo.TORQUE_LIMITS, aliengo.VELOCITY_LIMITS], 1).astype(np.float32)
-
-
-def arr(x, dtype=float):
-    return wp.array(np.ascontiguousarray(x), dtype=dtype, device=DEV)
 
 
 def save_mlp(path, sizes, act=torch.nn.Softsign, scale=1.0, extra=None):

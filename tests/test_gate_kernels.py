@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 import warp as wp
-from kernel_calls import high_level_observations
+from kernel_calls import arr, high_level_observations
 from reference import random_gates, random_states, rotate_inv
 
 from consjump.kernels import gate_events as ge
@@ -14,10 +14,6 @@ from consjump.scenes import aliengo
 
 DEV = "cpu"
 DT = 0.02
-
-
-def arr(x, dtype=float):
-    return wp.array(np.ascontiguousarray(x), dtype=dtype, device=DEV)
 
 
 def yaw_angle(d, v):

@@ -6,15 +6,12 @@ import warp as wp
 
 from consjump.kernels import actuator, contacts as ck, gate, observations, resets, rewards, terminations
 from consjump.scenes import aliengo
+from tests.kernel_calls import arr
 from tests.reference import motor_clip, quat_to_matrix, random_states, roll_pitch, rotate_inv
 
 N = 64
 DEV = "cpu"
 MOTOR_LIMITS = np.stack([aliengo.TORQUE_LIMITS, aliengo.VELOCITY_LIMITS], 1).astype(np.float32)
-
-
-def arr(x, dtype=float):
-    return wp.array(np.ascontiguousarray(x), dtype=dtype, device=DEV)
 
 
 @pytest.fixture
