@@ -1,4 +1,4 @@
-"""Staged launches of the task kernels that several test modules drive with numpy states (CPU)."""
+"""What several kernel test modules share: numpy -> CPU Warp arrays, and staged launches of the task kernels."""
 
 import numpy as np
 import warp as wp
