@@ -56,14 +56,18 @@ def load_discriminator(path: str) -> Discriminator:
     return d.eval()
 
 
+def clip_states(library: MotionLibrary, i: int, t: torch.Tensor) -> torch.Tensor:
+    """Clip i's AMP states at times t (s, float64): (len(t), 43)."""
+    return library.amp_states_at(torch.full_like(t, i, dtype=torch.long), t)
+
+
 @torch.no_grad()
 def reference_scores(d: Discriminator, library: MotionLibrary, dt: float) -> list[tuple[str, str, float, float]]:
     """(clip, tags, mean D, mean style reward) over every dt-spaced pair of each clip."""
     rows = []
     for i, clip in enumerate(library.clips):
         t = torch.arange(0.0, max(clip.duration - dt, 0.0), dt, dtype=torch.float64)
-        idx = torch.full_like(t, i, dtype=torch.long)
-        score = d.score(library.amp_states_at(idx, t), library.amp_states_at(idx, t + dt))
+        score = d.score(clip_states(library, i, t), clip_states(library, i, t + dt))
         reward = style_reward_from_scores(score)
         rows.append((clip.name, ",".join(clip.tags), score.mean().item(), reward.mean().item()))
     return rows
@@ -79,18 +83,17 @@ def policy_scores(d: Discriminator, checkpoint: str, trials: int, episode_s: flo
                     on_step=lambda t, obs: states.append(obs["amp"].clone()))
     s = torch.stack(states)  # (T, N, 43)
     mask = steady_mask(trace.alive, suite.skip_steps(env.control_dt))
-    steady_states = {v: s[:, k * trials:(k + 1) * trials][mask[:, k * trials:(k + 1) * trials]]
-                     for k, v in enumerate(SPEEDS)}
     pair_ok = mask[1:] & mask[:-1]
     score = d.score(s[:-1].reshape(-1, amp_state.DIM), s[1:].reshape(-1, amp_state.DIM)).reshape(pair_ok.shape)
     reward = style_reward_from_scores(score)
     gait = gait_statistics(trace.contact, mask, trace.dt)
-    rows = []
+    rows, steady_states = [], {}
     for k, v in enumerate(SPEEDS):
         w = slice(k * trials, (k + 1) * trials)
         ok = pair_ok[:, w]
         rows.append((v, score[:, w][ok].mean().item(), reward[:, w][ok].mean().item(),
                      gait["lateral_agreement"][w].mean().item(), gait["diagonal_agreement"][w].mean().item()))
+        steady_states[v] = s[:, w][mask[:, w]]
     return env.control_dt, rows, steady_states
 
 
@@ -129,10 +132,9 @@ def main() -> None:
     for name, tags, score, reward in reference_scores(d, library, dt):
         print(f"{name:18s} {tags:12s} {score:+6.2f} {reward:6.3f}")
     if args.gap is not None:
-        clip = library.clips[clip_ids[args.gap]]
-        t = torch.arange(0.0, clip.duration, dt, dtype=torch.float64)
-        clip_states = library.amp_states_at(torch.full_like(t, clip_ids[args.gap], dtype=torch.long), t)
-        gap, policy_mean, clip_mean = feature_gap(d, steady_states[args.gap_speed], clip_states)
+        t = torch.arange(0.0, library.clips[clip_ids[args.gap]].duration, dt, dtype=torch.float64)
+        gap, policy_mean, clip_mean = feature_gap(d, steady_states[args.gap_speed],
+                                                  clip_states(library, clip_ids[args.gap], t))
         print(f"features telling the policy at v_x {args.gap_speed} from {args.gap} "
               "(gap in normalised units; raw means)")
         names = feature_names()
