@@ -50,14 +50,14 @@ def add_train_high_args(p: argparse.ArgumentParser) -> None:
 
 def run_train_high(args) -> int:
     from consjump.training.high_level import high_runner_cfg, train_high
-    from consjump.training.runs import apply_runner_overrides, launch_ranks, resume_checkpoint
+    from consjump.training.runs import launch_ranks, resume_checkpoint, runner_cfg_from_args
     from consjump.training.symmetry import symmetry_cfg
 
     if (code := launch_ranks(args)) is not None:
         return code
     cfg = _env_cfg(args, args.num_envs)
     resume_from = resume_checkpoint(args)
-    runner_cfg = apply_runner_overrides(high_runner_cfg(), args.runner_set)
+    runner_cfg = runner_cfg_from_args(high_runner_cfg(), args)
     runner_cfg["algorithm"]["symmetry_cfg"] = symmetry_cfg(args.symmetry, args.mirror_loss_coeff)
     run_dir = train_high(args.low, cfg, runner_cfg, args.max_iterations, log_root=args.log_root,
                          run_name=args.run_name, resume_from=resume_from,

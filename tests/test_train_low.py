@@ -55,6 +55,31 @@ def test_resume_restores_state_and_continues(first_run):
     assert w0.shape == w1.shape and not torch.equal(w0, w1)
 
 
+def test_min_action_std_floors_the_noise_the_policy_samples_with(first_run, capsys):
+    """--min-action-std is the std rsl_rl samples and logs with while the learned std sits below it; the learned
+    parameter stays where it was (a clamped std has no gradient; only the resumed Adam moments nudge it), so removing
+    the floor gives back the policy's own noise."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    root, run = first_run
+    assert main(["train", "low", "--num-envs", "8", "--max-iterations", "1", "--log-root", root, "--checkpoint",
+                 os.path.join(run, "model_1.pt"), "--run-name", "floor", "--runner-set", "save_interval=1",
+                 "--reset-action-std", "0.05", "--min-action-std", "0.2"]) == 0
+    (floored,) = glob.glob(os.path.join(root, "*_floor"))
+    cfg = json.load(open(os.path.join(floored, "config.json")))
+    assert cfg["runner"]["actor"]["distribution_cfg"]["std_range"] == [0.2, 1.0e6]
+    events = EventAccumulator(floored)
+    events.Reload()
+    assert [e.value for e in events.Scalars("Policy/mean_std")] == [pytest.approx(0.2)]
+    after = torch.load(os.path.join(floored, "model_2.pt"), weights_only=True)
+    assert torch.allclose(after["actor_state_dict"]["distribution.std_param"], torch.full((12,), 0.05), atol=1e-3)
+    runs = sorted(os.listdir(root))
+    assert main(["train", "low", "--num-envs", "8", "--max-iterations", "1", "--log-root", root,
+                 "--min-action-std", "0"]) == 2
+    assert "--min-action-std must be positive, got 0.0" in capsys.readouterr().err
+    assert sorted(os.listdir(root)) == runs  # refused before a run folder was made
+
+
 def test_resume_without_runs_fails_clearly(tmp_path, capsys):
     assert main(["train", "low", "--resume", "--log-root", str(tmp_path)]) == 2
     assert "no run with a model_<it>.pt" in capsys.readouterr().err

@@ -16,8 +16,8 @@ from consjump.motions import MotionLibrary
 from consjump.motions.synth import SYNTH_VERSION
 from consjump.training.amp import amp_runner_cfg
 from consjump.training.checkpoints import AtomicOnPolicyRunner
-from consjump.training.runs import (add_common_train_args, apply_runner_overrides, launch_ranks, learn,
-                                    resume_checkpoint, start_run_dir)
+from consjump.training.runs import (add_common_train_args, launch_ranks, learn, resume_checkpoint,
+                                    runner_cfg_from_args, start_run_dir)
 
 LOG_ROOT = os.path.join("logs", "low")
 
@@ -77,7 +77,7 @@ def run_train_low(args) -> int:
     cfg.sim.num_envs, cfg.sim.device, cfg.sim.seed = args.num_envs, args.device, args.seed
     apply_overrides(cfg, args.set)
     resume_from = resume_checkpoint(args)
-    runner_cfg = apply_runner_overrides(low_runner_cfg(cfg.sim.num_envs), args.runner_set)
+    runner_cfg = runner_cfg_from_args(low_runner_cfg(cfg.sim.num_envs), args)
     run_dir = train_low(cfg, runner_cfg, args.max_iterations, motions=args.motions,
                         reference_init=args.reference_init, log_root=args.log_root, run_name=args.run_name,
                         resume_from=resume_from, action_std=args.reset_action_std)

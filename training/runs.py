@@ -43,6 +43,18 @@ def apply_runner_overrides(cfg: dict, overrides: list[str]) -> dict:
     return cfg
 
 
+def runner_cfg_from_args(cfg: dict, args) -> dict:
+    """The runner dict with the command line's --runner-set overrides, then --min-action-std as the floor of the
+    policy's action noise (rsl_rl clamps its std to distribution_cfg.std_range on every draw). Without a floor PPO
+    shrinks the noise at entropy_coef 0: 0.25 -> 0.08 in 374 low-level iterations (TRAINING.md, session 23)."""
+    cfg = apply_runner_overrides(cfg, args.runner_set)
+    if args.min_action_std is not None:
+        if not args.min_action_std > 0.0:
+            raise ValueError(f"--min-action-std must be positive, got {args.min_action_std}")
+        cfg["actor"]["distribution_cfg"]["std_range"] = [args.min_action_std, 1.0e6]  # rsl_rl's own upper bound
+    return cfg
+
+
 EVAL_ROOT = os.path.join("logs", "eval")
 
 
@@ -196,6 +208,9 @@ def add_common_train_args(p, log_root: str, set_help: str) -> None:
     p.add_argument("--reset-action-std", type=float, nargs="+", default=None, metavar="STD",
                    help="set the policy's action noise std before training (one value, or one per action); with "
                         "--checkpoint it reopens exploration that PPO has collapsed")
+    p.add_argument("--min-action-std", type=float, default=None, metavar="STD",
+                   help="floor of the policy's action noise std while training (the learned std below it is clamped "
+                        "up to it), so PPO cannot collapse exploration; evaluation uses the mean and is unaffected")
     p.add_argument("--runner-set", action="append", default=[], metavar="KEY.SUB=VALUE",
                    help="rsl_rl runner config override, e.g. algorithm.learning_rate=5e-4")
 
