@@ -19,7 +19,7 @@ MAX_G_ERROR = 0.05
 LIMIT_TOL = 1e-6
 
 
-def _runs(mask: np.ndarray) -> np.ndarray:
+def true_runs(mask: np.ndarray) -> np.ndarray:
     """(R, 2) [start, stop) index pairs of the True runs of a 1-D mask."""
     edges = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
     return np.stack([np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)], -1)
@@ -50,7 +50,7 @@ def stance_slip(clip: MotionClip, contact: np.ndarray | None = None) -> np.ndarr
         c = contact[:, leg]
         if not c.any():
             continue
-        first = xy[_runs(c)[:, 0], leg][run_index(c)]
+        first = xy[true_runs(c)[:, 0], leg][run_index(c)]
         out[leg] = np.linalg.norm(xy[c, leg] - first, axis=-1).max()
     return out
 
@@ -59,7 +59,7 @@ def flight_phases(clip: MotionClip, contact: np.ndarray | None = None) -> tuple[
     """Durations (s) of runs with no foot in contact, and the relative error of the base's vertical acceleration
     against -g over each run's interior frames (NaN where a run has fewer than 3 frames)."""
     contact = contacts(clip) if contact is None else contact
-    runs = _runs(~contact.any(1))
+    runs = true_runs(~contact.any(1))
     dt, z = clip.frame_duration, clip.root_pos[:, 2]
     acc = np.full(clip.num_frames, np.nan)
     acc[1:-1] = (z[2:] - 2 * z[1:-1] + z[:-2]) / dt**2

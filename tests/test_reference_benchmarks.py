@@ -1,4 +1,4 @@
-"""benchmarks/reference_flight_pay.py: the flight term a clip would earn, against a clip whose answer is known."""
+"""benchmarks/reference_flight_pay.py and reference_jumps_only.py, on a clip whose answers are known."""
 
 import importlib.util
 from pathlib import Path
@@ -10,10 +10,19 @@ from consjump import kinematics
 from consjump.motions.clip import MotionClip
 from consjump.scenes import aliengo
 
-_SPEC = importlib.util.spec_from_file_location(
-    "reference_flight_pay", Path(__file__).resolve().parents[1] / "benchmarks" / "reference_flight_pay.py")
-reference_flight_pay = importlib.util.module_from_spec(_SPEC)
-_SPEC.loader.exec_module(reference_flight_pay)
+
+
+def _benchmark(name: str):
+    """A benchmarks/ script as a module (the folder is not a package)."""
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+reference_flight_pay = _benchmark("reference_flight_pay")
+reference_jumps_only = _benchmark("reference_jumps_only")
 
 
 def hop_clip(speed: float, lift: float, n: int = 40, dt: float = 0.02) -> MotionClip:
@@ -33,3 +42,14 @@ def test_flight_pay_is_weight_times_ramp_times_airborne_foot_heights(speed, ramp
     assert airborne == pytest.approx(0.5)
     # half the frames airborne, four feet 0.1 m up each, weight 2.4, ramp (v - 1.2) / 0.8 clipped to [0, 1]
     assert pay == pytest.approx(2.4 * ramp_share * 0.5 * 4 * 0.1, abs=1e-9)
+
+
+def test_a_jump_is_cut_to_its_flight_and_the_margin_either_side():
+    clip = hop_clip(2.0, lift=0.1)  # frames 20 .. 39 airborne
+    frames = reference_jumps_only.jump_window(clip, margin=0.1)  # 5 frames of 0.02 s; the clip ends in flight
+    assert (frames.start, frames.stop) == (15, 40)
+    short = reference_jumps_only.cut(clip, frames)
+    assert short.num_frames == 25 and np.array_equal(short.root_pos, clip.root_pos[15:40])
+    assert short.meta["cut_frames"] == [15, 40] and short.name == clip.name
+    with pytest.raises(ValueError, match="hop: no frame with every foot off the ground"):
+        reference_jumps_only.jump_window(hop_clip(2.0, lift=0.0), margin=0.1)

@@ -1,0 +1,60 @@
+"""The built-in library with each jump clip cut to its jump: the longest flight and `--margin` seconds either side
+(push-off and landing), as the dog's jump clips are (0.9 .. 1.1 s, 30 .. 70% airborne), instead of a 0.7 s pace
+approach and a 1.1 s bound around a 0.44 s flight. At the jump's weight of 6 those approach and bound frames make
+most of what the discriminator sees as a jump, and the flight term pays a clip that moved as the built-in jumps
+0.48 .. 0.64 per step against the dog jumps' 0.60 .. 3.43 and the shipped policy's 2.5 at 2.2 .. 2.4 m/s
+(benchmarks/reference_flight_pay.py; TRAINING.md, session 24). For a low-level A/B arm's `--motions` folder.
+
+usage: python benchmarks/reference_jumps_only.py OUTDIR [--margin S] [--seed N]"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import shutil
+from pathlib import Path
+
+from consjump.motions.clip import MotionClip
+from consjump.motions.synth import load_default_clips
+from consjump.motions.validate import contacts, true_runs
+
+
+def jump_window(clip: MotionClip, margin: float) -> slice:
+    """Frames from `margin` s before the clip's longest all-feet-airborne run to `margin` s after it."""
+    runs = true_runs(~contacts(clip).any(1))
+    if len(runs) == 0:
+        raise ValueError(f"{clip.name}: no frame with every foot off the ground, so no jump to cut to")
+    start, stop = (int(i) for i in max(runs, key=lambda r: r[1] - r[0]))
+    pad = int(round(margin / clip.frame_duration))
+    return slice(max(start - pad, 0), min(stop + pad, clip.num_frames))
+
+
+def cut(clip: MotionClip, frames: slice) -> MotionClip:
+    return dataclasses.replace(clip, root_pos=clip.root_pos[frames], root_quat=clip.root_quat[frames],
+                               joint_q=clip.joint_q[frames],
+                               meta={**clip.meta, "cut_frames": [frames.start, frames.stop]})
+
+
+def main(out: str, margin: float, seed: int) -> None:
+    final = Path(out)
+    partial = final.with_name(final.name + ".partial")
+    shutil.rmtree(partial, ignore_errors=True)
+    partial.mkdir(parents=True)
+    for clip in load_default_clips(seed):
+        if "jump" in clip.tags:
+            frames = jump_window(clip, margin)
+            print(f"{clip.name}: frames {frames.start} .. {frames.stop} of {clip.num_frames}")
+            clip = cut(clip, frames)
+        clip.save(partial / f"{clip.name}.npz")
+    shutil.rmtree(final, ignore_errors=True)
+    partial.rename(final)  # the folder appears whole or not at all
+    print(f"{len(list(final.iterdir()))} clips in {final}")
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("out")
+    parser.add_argument("--margin", type=float, default=0.3, help="seconds kept before take-off and after landing")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    main(args.out, args.margin, args.seed)
