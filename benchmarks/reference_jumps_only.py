@@ -1,8 +1,8 @@
 """The built-in library with each jump clip cut to its jump: the longest flight and `--margin` seconds either side
-(push-off and landing), as the dog's jump clips are (0.9 .. 1.1 s, 30 .. 70% airborne), instead of a 0.7 s pace
-approach and a 1.1 s bound around a 0.44 s flight. At the jump's weight of 6 those approach and bound frames make
-most of what the discriminator sees as a jump, and the flight term pays a clip that moved as the built-in jumps
-0.48 .. 0.64 per step against the dog jumps' 0.60 .. 3.43 and the shipped policy's 2.5 at 2.2 .. 2.4 m/s
+(push-off and landing), as the dog's jump clips are (0.87 .. 1.14 s, 30 .. 70% airborne), instead of a 0.7 s pace
+approach and a 1.1 s bound around a 0.44 s flight. At the jumps' weight of 6 those approach and bound frames are
+most of what the discriminator is shown as a jump, and a policy moving as the built-in jumps do would earn 0.48 ..
+0.64 of the flight term per step, against the dog jumps' 0.60 .. 3.43 and the shipped policy's 2.5 at 2.2 .. 2.4 m/s
 (benchmarks/reference_flight_pay.py; TRAINING.md, session 24). For a low-level A/B arm's `--motions` folder.
 
 usage: python benchmarks/reference_jumps_only.py OUTDIR [--margin S] [--seed N]"""
@@ -30,6 +30,7 @@ def jump_window(clip: MotionClip, margin: float) -> slice:
 
 
 def cut(clip: MotionClip, frames: slice) -> MotionClip:
+    """The clip's frames in `frames`, the window kept in its meta; velocities are re-derived from what is left."""
     return dataclasses.replace(clip, root_pos=clip.root_pos[frames], root_quat=clip.root_quat[frames],
                                joint_q=clip.joint_q[frames],
                                meta={**clip.meta, "cut_frames": [frames.start, frames.stop]})

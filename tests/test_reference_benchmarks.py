@@ -11,7 +11,6 @@ from consjump.motions.clip import MotionClip
 from consjump.scenes import aliengo
 
 
-
 def _benchmark(name: str):
     """A benchmarks/ script as a module (the folder is not a package)."""
     path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
