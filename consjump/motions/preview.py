@@ -11,7 +11,7 @@ import numpy as np
 
 from consjump.atomic import write_bytes
 from consjump.motions.clip import MotionClip
-from consjump.motions.validate import contacts
+from consjump.motions.validate import contacts, foot_heights
 from consjump.scenes import aliengo
 
 if TYPE_CHECKING:
@@ -53,7 +53,7 @@ def preview_png(clip: MotionClip, path: str | Path) -> Path:
     t, feet = clip.times, clip.foot_pos_world
     panels = [
         _panel(f"{clip.name}: foot bottom height [m] vs time [s] (bars: contact FL FR RL RR)", t,
-               [feet[:, i, 2] - aliengo.FOOT_RADIUS for i in range(4)], COLOURS, contacts(clip)),
+               list(foot_heights(clip).T), COLOURS, contacts(clip)),
     ]
     top = np.full((PANEL_H, PANEL_W, 3), 255, np.uint8)
     cv2.putText(top, "top view: foot paths and base (black), equal axes", (MARGIN, MARGIN - 12),

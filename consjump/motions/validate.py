@@ -30,9 +30,14 @@ def run_index(mask: np.ndarray) -> np.ndarray:
     return np.cumsum(mask & ~np.concatenate([[False], mask[:-1]]))[mask] - 1
 
 
+def foot_heights(clip: MotionClip) -> np.ndarray:
+    """(T, 4) height of each foot's bottom above the z = 0 ground (negative: below it)."""
+    return clip.foot_pos_world[..., 2] - aliengo.FOOT_RADIUS
+
+
 def contacts(clip: MotionClip) -> np.ndarray:
     """(T, 4) bool: foot bottom below CONTACT_HEIGHT."""
-    return clip.foot_pos_world[..., 2] - aliengo.FOOT_RADIUS < CONTACT_HEIGHT
+    return foot_heights(clip) < CONTACT_HEIGHT
 
 
 def airborne_share(clip: MotionClip) -> float:
@@ -84,7 +89,7 @@ def validate_clip(clip: MotionClip) -> dict:
         "speed": float(np.linalg.norm(v[:, :2], axis=-1).mean()),
         "yaw_rate": float((yaw[-1] - yaw[0]) / clip.duration),
         "slip": float(stance_slip(clip, contact).max()),
-        "penetration": float(max(0.0, -(clip.foot_pos_world[..., 2] - aliengo.FOOT_RADIUS).min())),
+        "penetration": float(max(0.0, -foot_heights(clip).min())),
         "limit_frames": int(outside.any(1).sum()),
         "flights": flights, "g_error": float(np.nanmax(g_err)) if np.isfinite(g_err).any() else float("nan"),
         "duty": contact.mean(0),
