@@ -21,13 +21,13 @@ from consjump.config import LowLevelEnvConfig, apply_overrides
 from consjump.kernels.rewards import air_command_ramp
 from consjump.motions.clip import MotionClip
 from consjump.motions.library import load_clips
-from consjump.motions.validate import contacts, foot_heights
+from consjump.motions.validate import airborne_frames, foot_heights
 
 
 def flight_pay(clip: MotionClip, weight: float, ramp: tuple[float, float]) -> tuple[float, float, float]:
     """(mean forward speed in m/s, share of frames with every foot off the ground, mean flight term per frame)."""
     speed = float(clip.base_lin_vel[:, 0].mean())
-    airborne = ~contacts(clip).any(1)
+    airborne = airborne_frames(clip)
     heights = foot_heights(clip).sum(1)
     term = weight * air_command_ramp(speed, *ramp) * float((airborne * heights).mean())
     return speed, float(airborne.mean()), term

@@ -16,12 +16,12 @@ from pathlib import Path
 
 from consjump.motions.clip import MotionClip
 from consjump.motions.synth import load_default_clips
-from consjump.motions.validate import contacts, true_runs
+from consjump.motions.validate import airborne_frames, true_runs
 
 
 def jump_window(clip: MotionClip, margin: float) -> slice:
     """Frames from `margin` s before the clip's longest all-feet-airborne run to `margin` s after it."""
-    runs = true_runs(~contacts(clip).any(1))
+    runs = true_runs(airborne_frames(clip))
     if len(runs) == 0:
         raise ValueError(f"{clip.name}: no frame with every foot off the ground, so no jump to cut to")
     start, stop = (int(i) for i in max(runs, key=lambda r: r[1] - r[0]))

@@ -40,10 +40,15 @@ def contacts(clip: MotionClip) -> np.ndarray:
     return foot_heights(clip) < CONTACT_HEIGHT
 
 
+def airborne_frames(clip: MotionClip) -> np.ndarray:
+    """(T,) bool: no foot in contact."""
+    return ~contacts(clip).any(1)
+
+
 def airborne_share(clip: MotionClip) -> float:
     """Share of the clip's frames with no foot in contact: about how much of what the AMP sampler draws from it is
     flight (it draws times uniformly and interpolates between frames)."""
-    return float((~contacts(clip).any(1)).mean())
+    return float(airborne_frames(clip).mean())
 
 
 def stance_slip(clip: MotionClip, contact: np.ndarray | None = None) -> np.ndarray:
