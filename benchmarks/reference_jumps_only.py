@@ -3,9 +3,12 @@
 approach and a 1.1 s bound around a 0.44 s flight. At the jumps' weight of 6 those approach and bound frames are
 most of what the discriminator is shown as a jump, and a policy moving as the built-in jumps do would earn 0.48 ..
 0.64 of the flight term per step, against the dog jumps' 0.60 .. 3.43 and the shipped policy's 2.5 at 2.2 .. 2.4 m/s
-(benchmarks/reference_flight_pay.py; TRAINING.md, session 24). For a low-level A/B arm's `--motions` folder.
+(benchmarks/reference_flight_pay.py; TRAINING.md, session 24). With `--leaps FLIGHT` each bound clip (0.05 s
+flights) becomes a running jump repeated at its speed (synth.leap_plan, FLIGHT s in the air), the paper's fast gait,
+which the flight term pays about as much as the policy's own bound (session 25). For a low-level A/B arm's
+`--motions` folder.
 
-usage: python benchmarks/reference_jumps_only.py OUTDIR [--margin S] [--seed N]"""
+usage: python benchmarks/reference_jumps_only.py OUTDIR [--margin S] [--leaps FLIGHT] [--seed N]"""
 
 from __future__ import annotations
 
@@ -15,7 +18,7 @@ import shutil
 from pathlib import Path
 
 from consjump.motions.clip import MotionClip
-from consjump.motions.synth import load_default_clips
+from consjump.motions.synth import leap_plan, load_default_clips, synthesize
 from consjump.motions.validate import airborne_frames, true_runs
 
 
@@ -36,7 +39,15 @@ def cut(clip: MotionClip, frames: slice) -> MotionClip:
                                meta={**clip.meta, "cut_frames": [frames.start, frames.stop]})
 
 
-def main(out: str, margin: float, seed: int) -> None:
+def leap(bound: MotionClip, flight: float) -> MotionClip:
+    """A running-jump clip (4 cycles) at the bound clip's speed, named leap_<speed>."""
+    speed = bound.meta["speed"]
+    plan = leap_plan(f"leap_{speed:.1f}", speed, flight, cycles=4, height=0.44, lift=0.08, tuck=0.16,
+                     pitch_off=-0.3, pitch_land=0.3)
+    return synthesize([plan])[0]
+
+
+def main(out: str, margin: float, seed: int, leaps: float | None = None) -> None:
     final = Path(out)
     partial = final.with_name(final.name + ".partial")
     shutil.rmtree(partial, ignore_errors=True)
@@ -46,6 +57,9 @@ def main(out: str, margin: float, seed: int) -> None:
             frames = jump_window(clip, margin)
             print(f"{clip.name}: frames {frames.start} .. {frames.stop} of {clip.num_frames}")
             clip = cut(clip, frames)
+        elif leaps is not None and clip.name.startswith("bound_"):
+            print(f"{clip.name}: replaced by a running jump")
+            clip = leap(clip, leaps)
         clip.save(partial / f"{clip.name}.npz")
     shutil.rmtree(final, ignore_errors=True)
     partial.rename(final)  # the folder appears whole or not at all
@@ -56,6 +70,8 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out")
     parser.add_argument("--margin", type=float, default=0.3, help="seconds kept before take-off and after landing")
+    parser.add_argument("--leaps", type=float, metavar="FLIGHT",
+                        help="replace each bound by a running jump with flights of FLIGHT s")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    main(args.out, args.margin, args.seed)
+    main(args.out, args.margin, args.seed, args.leaps)

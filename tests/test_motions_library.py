@@ -67,6 +67,31 @@ def test_airborne_share_is_what_the_sampler_draws(default_clips, capsys):
     assert f"{weighted:.1%} of the reference frames have all four feet off the ground" in capsys.readouterr().out
 
 
+@pytest.mark.parametrize("speed", [2.0, 2.4])
+def test_a_leap_repeats_ballistic_flights_of_the_planned_length(speed):
+    """synth.leap_plan against its own schedule: every cycle flies `flight` s with the base on the parabola of g
+    from `height` back to `height`, front pair down first, no foot near the ground in flight, and the clip passes
+    validate (slip, penetration, joint limits, g)."""
+    flight, height = 0.44, 0.44
+    plan = synth.leap_plan("leap", speed, flight, cycles=4, height=height, lift=0.08, tuck=0.16, pitch_off=-0.3,
+                           pitch_land=0.3)
+    clip = synth.synthesize([plan])[0]
+    assert not violations(validate_clip(clip))
+    period = 0.30 * 1.8 / speed + flight
+    flights = plan.flights()
+    np.testing.assert_allclose(flights[:, 1] - flights[:, 0], flight)
+    np.testing.assert_allclose(np.diff(flights[:, 0]), period)
+    z = clip.root_pos[:, 2]
+    for a, b in flights[(flights[:, 0] >= 0) & (flights[:, 1] <= plan.duration)]:
+        inside = (clip.times > a + 1e-6) & (clip.times < b - 1e-6)
+        tau = clip.times[inside] - a
+        np.testing.assert_allclose(z[inside], height + 0.5 * G * flight * tau - 0.5 * G * tau**2, atol=1e-9)
+        assert (clip.foot_pos_world[inside, :, 2] - aliengo.FOOT_RADIUS > CONTACT_HEIGHT).all()
+    front, rear = plan.stances[0], plan.stances[2]
+    assert (front[:, 0] < rear[:, 0]).all() and (front[:, 1] < rear[:, 1]).all()
+    assert np.diff(clip.root_pos[:, 0]) == pytest.approx(speed * clip.frame_duration)
+
+
 def test_synthesis_is_reproducible_and_seeded():
     a = synth.synthesize(synth.default_plans(3)[:2])
     b = synth.synthesize(synth.default_plans(3)[:2])

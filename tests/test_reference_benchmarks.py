@@ -8,6 +8,7 @@ import pytest
 
 from consjump import kinematics
 from consjump.motions.clip import MotionClip
+from consjump.motions.validate import flight_phases
 from consjump.scenes import aliengo
 
 
@@ -52,3 +53,13 @@ def test_a_jump_is_cut_to_its_flight_and_the_margin_either_side():
     assert short.meta["cut_frames"] == [15, 40] and short.name == clip.name
     with pytest.raises(ValueError, match="hop: no frame with every foot off the ground"):
         reference_jumps_only.jump_window(hop_clip(2.0, lift=0.0), margin=0.1)
+
+
+def test_a_bound_becomes_a_running_jump_at_its_speed():
+    bound = hop_clip(2.0, lift=0.0)
+    bound.meta["speed"] = 2.0
+    leap = reference_jumps_only.leap(bound, flight=0.4)
+    assert leap.name == "leap_2.0" and "jump" in leap.tags
+    assert (leap.root_pos[-1, 0] - leap.root_pos[0, 0]) / leap.duration == pytest.approx(2.0, rel=1e-6)
+    durations, _ = flight_phases(leap)
+    assert durations.max() == pytest.approx(0.4, abs=leap.frame_duration)

@@ -221,6 +221,27 @@ def jump_plan(name: str, speed: float, flight: float, height: float, lift: float
                 tags=("jump",), weight=JUMP_WEIGHT)
 
 
+def leap_plan(name: str, speed: float, flight: float, cycles: int, height: float, lift: float, tuck: float,
+              pitch_off: float, pitch_land: float) -> Plan:
+    """A running jump repeated: each cycle lands on the front pair, then the rear pair, pushes off the rear pair and
+    flies `flight` s tucked, nose up at take-off (pitch_off, rad, negative) and down at landing (pitch_land), as
+    the jump clips fly. The paper's low level runs this way from 1.42 m/s up (SPEC: "a running jump", airborne
+    ~0.44 s), where the built-in bounds fly 0.05 s; its flight term pays about what the policy's own bound earns
+    (TRAINING.md, session 25). `height` is the base height at take-off and landing (extended legs); the stance,
+    shortened at higher speed as in jump_plan, dips below it on the Hermite through the ballistic knots."""
+    k = 1.8 / speed
+    stance = 0.30 * k
+    period = stance + flight
+    t_land = np.arange(-2, cycles + 2) * period  # cycles of margin either side cover the clip's ends
+    swing = np.full(len(t_land), lift + tuck)
+    front = np.stack([t_land, t_land + 0.20 * k, swing], -1)
+    rear = np.stack([t_land + 0.10 * k, t_land + stance, swing], -1)
+    rate = (pitch_land - pitch_off) / flight
+    pitch = sorted([(t + stance, pitch_off, rate) for t in t_land] + [(t + period, pitch_land, rate) for t in t_land])
+    return Plan(name=name, duration=cycles * period, speed=speed, yaw_rate=0.0, stances=[front, front, rear, rear],
+                height=height, pitch_knots=pitch, tags=("jump",), weight=JUMP_WEIGHT)
+
+
 def default_plans(seed: int = 0) -> list[Plan]:
     """The built-in set: pace at four speeds, canter and bound, two running jumps, turns left and right."""
     rng = np.random.default_rng(seed)
