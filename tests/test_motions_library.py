@@ -6,6 +6,7 @@ import torch
 
 from consjump.motions import cli, synth
 from consjump.motions.clip import feet_in_world
+from consjump.motions.rotations import pitch_of
 from consjump.motions.validate import (CONTACT_HEIGHT, G, airborne_share, contacts, flight_phases, validate_clip,
                                        violations)
 from consjump.scenes import aliengo
@@ -70,8 +71,8 @@ def test_airborne_share_is_what_the_sampler_draws(default_clips, capsys):
 @pytest.mark.parametrize("speed", [2.0, 2.4])
 def test_a_leap_repeats_ballistic_flights_of_the_planned_length(speed):
     """synth.leap_plan against its own schedule: every cycle flies `flight` s with the base on the parabola of g
-    from `height` back to `height`, front pair down first, no foot near the ground in flight, and the clip passes
-    validate (slip, penetration, joint limits, g)."""
+    from `height` back to `height`, pitched as planned at take-off and landing, front pair down first, no foot near
+    the ground in flight, and the clip passes validate (slip, penetration, joint limits, g)."""
     flight, height = 0.44, 0.44
     plan = synth.leap_plan("leap", speed, flight, cycles=4, height=height, lift=0.08, tuck=0.16, pitch_off=-0.3,
                            pitch_land=0.3)
@@ -87,6 +88,8 @@ def test_a_leap_repeats_ballistic_flights_of_the_planned_length(speed):
         tau = clip.times[inside] - a
         np.testing.assert_allclose(z[inside], height + 0.5 * G * flight * tau - 0.5 * G * tau**2, atol=1e-9)
         assert (clip.foot_pos_world[inside, :, 2] - aliengo.FOOT_RADIUS > CONTACT_HEIGHT).all()
+        _, quat = plan.base(np.array([a, b]))
+        np.testing.assert_allclose(pitch_of(quat), [-0.3, 0.3], atol=1e-9)  # nose up at take-off, down at landing
     front, rear = plan.stances[0], plan.stances[2]
     assert (front[:, 0] < rear[:, 0]).all() and (front[:, 1] < rear[:, 1]).all()
     assert np.diff(clip.root_pos[:, 0]) == pytest.approx(speed * clip.frame_duration)
