@@ -9,12 +9,16 @@ stance or, with --policy, from a low level's own run at a command. `--objective 
 longest flight (nothing on the ground, ending on the feet, standing 0.3 s later); `--objective clearance` those under
 which a best-placed gate may have the highest lower edge (benchmarks/bar_clearance.py) up to 0.3 s after such a
 flight, with the trunk pitched no more than --max-pitch-deg; either optionally only while keeping a forward speed.
+`--leaps N` asks whether the motors can fly such a leap again and again, as a running jump does: the schedule holds N
+leaps of knots in a row, and the flight objective keeps the longest shortest flight of N landed flights, each
+taking off within --max-stance-s of the last touchdown.
 Run it once per motor line (`--no-load-speed-scale`: 1 is our model; a large value, e.g. 1000, is a flat clip at the
 peak torque, as legged_gym and AMP_for_hardware clip) and compare.
 
 usage: python benchmarks/jump_limit.py [--no-load-speed-scale 1.0] [--worlds 256] [--generations 30] [--seed 0]
        [--policy checkpoints/low/policy.pt --command 2.4 --lead-in-s 2.0 --min-flight-speed 2.0]
-       [--objective flight|clearance] [--out result.json] [--record jump.npz]
+       [--objective flight|clearance] [--leaps 2 --flight-hold-s 0.4 --max-stance-s 0.3] [--out result.json]
+       [--record jump.npz]
 With --policy the jump starts from that low level's run at the command instead of from standing: all worlds run the
 same (no randomisation) until the schedule takes over, --lead-in-s later. Prints per generation the best flight, its
 rise, the lower edge it clears (clearance only) and the elites' mean flight; --out writes the best schedule and its
@@ -63,28 +67,37 @@ def jump_env(worlds: int, no_load_speed_scale: float, seed: int, v_x: float, gat
     return LowLevelEnv(cfg)
 
 
-def schedule_actions(params: np.ndarray) -> np.ndarray:
-    """(W, knots + 1, 4) symmetric targets -> (T, W, 12) actions of the open-loop part of the rollout."""
-    w, k = params.shape[:2]
-    leg = np.zeros((w, k, aliengo.NUM_LEGS, len(aliengo.JOINT_KINDS)), np.float32)
+def schedule_actions(params: np.ndarray, leaps: int = 1, flight_hold_steps: int = 0) -> np.ndarray:
+    """(W, leaps * (knots + 1), 4) symmetric targets -> (T, W, 12) actions of the open-loop part of the rollout. Each
+    leap is `knots` knots of STEPS_PER_KNOT steps and one held knot: flight_hold_steps long between leaps (the flight,
+    after which the next leap's knots land it and push off again), HOLD_STEPS after the last."""
+    w, n = params.shape[:2]
+    k = n // leaps
+    leg = np.zeros((w, n, aliengo.NUM_LEGS, len(aliengo.JOINT_KINDS)), np.float32)
     leg[:, :, :2, 1], leg[:, :, :2, 2] = params[:, :, None, 0], params[:, :, None, 1]  # FL, FR
     leg[:, :, 2:, 1], leg[:, :, 2:, 2] = params[:, :, None, 2], params[:, :, None, 3]  # RL, RR
-    per_step = np.repeat(leg.reshape(w, k, aliengo.NUM_JOINTS), [STEPS_PER_KNOT] * (k - 1) + [HOLD_STEPS], axis=1)
+    holds = [flight_hold_steps] * (leaps - 1) + [HOLD_STEPS]
+    repeats = [r for hold in holds for r in [STEPS_PER_KNOT] * (k - 1) + [hold]]
+    per_step = np.repeat(leg.reshape(w, n, aliengo.NUM_JOINTS), repeats, axis=1)
     return per_step.transpose(1, 0, 2)
 
 
 def landed_flights(airborne: np.ndarray, feet_down: np.ndarray, base_x: np.ndarray, base_z: np.ndarray,
-                   alive: np.ndarray, dt: float, start: int):
-    """Per world, the longest airborne run (no part of the robot on the ground) that starts at step `start` or
-    later and ends with a foot back on the ground, no reset for LANDED_STEPS after it and the base then at
-    STANDING_HEIGHT or above (folding the legs to drop onto the calves or the trunk is no flight, nor is one that
-    ends in a crash or a sprawl): its duration (s), the base's rise from the last step on the ground before it to its
-    apex (m, as benchmarks/leap_limits.py measures the bound's), the base's mean forward speed over it (m/s) and the
-    step LANDED_STEPS after its touchdown. Worlds without one get 0, NaN, NaN and -1."""
+                   alive: np.ndarray, dt: float, start: int, leaps: int = 1, max_stance_steps: int = 0):
+    """Per world, the best series of `leaps` airborne runs (no part of the robot on the ground) that start at step
+    `start` or later, each landing on a foot, each after the first taking off again no more than max_stance_steps
+    after the one before landed, the last followed by no reset for LANDED_STEPS and the base then at STANDING_HEIGHT
+    or above (folding the legs to drop onto the calves or the trunk is no flight, nor is one that ends in a crash or
+    a sprawl). Best is the longest shortest flight; with leaps=1, the longest landed flight. Returns its shortest
+    flight's duration (s), the smallest of its flights' rises from the last step on the ground before each to its
+    apex (m, as benchmarks/leap_limits.py measures the bound's), the base's mean forward speed from the first take-off
+    to the last touchdown (m/s), the step LANDED_STEPS after the last touchdown, and per world the series as
+    (take-off, touchdown) step pairs. Worlds without one get 0, NaN, NaN, -1 and []."""
     steps, worlds = airborne.shape
     duration, rise, speed = np.zeros(worlds), np.full(worlds, np.nan), np.full(worlds, np.nan)
-    settled = np.full(worlds, -1)
+    settled, series = np.full(worlds, -1), [[] for _ in range(worlds)]
     for w in range(worlds):
+        flights = []  # (take-off, touchdown) of every airborne run after start that lands on a foot
         t = start
         while t < steps and airborne[t - 1, w]:  # a flight under way when the schedule starts is the lead-in's
             t += 1
@@ -95,18 +108,39 @@ def landed_flights(airborne: np.ndarray, feet_down: np.ndarray, base_x: np.ndarr
             end = t
             while end < steps and airborne[end, w]:
                 end += 1
-            after = end + LANDED_STEPS
-            landed = (after < steps and alive[after, w] and feet_down[end, w]
-                      and base_z[after, w] >= STANDING_HEIGHT)
-            mean_speed = (base_x[end - 1, w] - base_x[t - 1, w]) / ((end - t) * dt)
-            if landed and (end - t) * dt > duration[w]:
-                duration[w], speed[w], settled[w] = (end - t) * dt, mean_speed, after
-                rise[w] = base_z[t:end, w].max() - base_z[t - 1, w]
+            if end < steps and feet_down[end, w]:
+                flights.append((t, end))
             t = end
-    return duration, rise, speed, settled
+        for i in range(len(flights) - leaps + 1):
+            run = flights[i:i + leaps]
+            if any(nxt[0] - prev[1] > max_stance_steps for prev, nxt in zip(run, run[1:])):
+                continue
+            after = run[-1][1] + LANDED_STEPS
+            if not (after < steps and alive[after, w] and base_z[after, w] >= STANDING_HEIGHT):
+                continue
+            shortest = min(end - t for t, end in run) * dt
+            if shortest > duration[w]:
+                (t0, _), (_, t1) = run[0], run[-1]
+                duration[w], settled[w], series[w] = shortest, after, run
+                speed[w] = (base_x[t1 - 1, w] - base_x[t0 - 1, w]) / ((t1 - t0) * dt)
+                rise[w] = min(base_z[t:end, w].max() - base_z[t - 1, w] for t, end in run)
+    return duration, rise, speed, settled, series
 
 
 SPEED_PENALTY = 1.0  # score lost per m/s that a flight's mean forward speed falls short of --min-flight-speed
+
+
+def series_score(out: dict[str, np.ndarray], dt: float, start: int, min_speed: float, leaps: int,
+                 max_stance_steps: int):
+    """(landed_flights' figures of the best series of `leaps` flights, search score): the series' score where a
+    world has one, else its best single flight's score less 1, so a longer first leap pays until a series lands."""
+    args = out["air"], out["feet"], out["x"], out["z"], out["alive"], dt, start
+    one = landed_flights(*args)
+    value = score(*one[:3], out["z"], out["alive"], start, min_speed)
+    if leaps == 1:
+        return one, value
+    many = landed_flights(*args, leaps, max_stance_steps)
+    return many, np.where(many[0] > 0, score(*many[:3], out["z"], out["alive"], start, min_speed), value - 1.0)
 
 
 def score(duration: np.ndarray, rise: np.ndarray, speed: np.ndarray, base_z: np.ndarray, alive: np.ndarray,
@@ -185,7 +219,8 @@ def search(args) -> dict:
     lead_in, start = lead_in_driver(args, env)
     geometry = sim_shape_points(env.sim)
     rng = np.random.default_rng(args.seed)
-    shape = (args.knots + 1, TARGETS)
+    shape = (args.leaps * (args.knots + 1), TARGETS)
+    hold_steps, max_stance_steps = (int(round(t / env.control_dt)) for t in (args.flight_hold_s, args.max_stance_s))
     mean, std = np.zeros(shape), np.full(shape, args.init_std)
     elites = max(2, args.worlds // 8)
     best = {"score": -np.inf}
@@ -193,10 +228,9 @@ def search(args) -> dict:
     for gen in range(args.generations):
         params = np.clip(mean + std * rng.standard_normal((args.worlds, *shape)), -ACTION_BOUND, ACTION_BOUND)
         params[0] = best["params"] if "params" in best else mean  # keep the best so far in the population
-        out = rollout(env, lead_in, start, schedule_actions(params))
-        duration, rise, speed, settled = landed_flights(out["air"], out["feet"], out["x"], out["z"], out["alive"],
-                                                        env.control_dt, start)
-        value = score(duration, rise, speed, out["z"], out["alive"], start, min_speed)
+        out = rollout(env, lead_in, start, schedule_actions(params, args.leaps, hold_steps))
+        (duration, rise, speed, settled, series), value = series_score(out, env.control_dt, start, min_speed,
+                                                                       args.leaps, max_stance_steps)
         edge = np.full(args.worlds, np.nan)
         if args.objective == "clearance":
             edge = jump_clearance(out["body_q"], geometry, start, settled, args.thickness, args.max_pitch_deg)
@@ -211,7 +245,8 @@ def search(args) -> dict:
             on_line = aliengo.on_torque_line(out["tau"][start:, i], out["qd"][start:, i], args.no_load_speed_scale)
             best = {"score": float(value[i]), "flight_s": float(duration[i]), "rise": float(rise[i]),
                     "speed": float(speed[i]), "edge": float(edge[i]), "params": params[i].copy(), "generation": gen,
-                    "steps_on_line": int(on_line.any(-1).sum())}
+                    "steps_on_line": int(on_line.any(-1).sum()),
+                    "series": [((t0 - start) * env.control_dt, (t1 - start) * env.control_dt) for t0, t1 in series[i]]}
         mean = 0.7 * params[top].mean(0) + 0.3 * mean
         std = 0.7 * params[top].std(0) + 0.3 * std + args.min_std
         print(f"gen {gen:3d}: top score's flight {duration[order[0]]:.2f} s, rise {rise[order[0]]:.3f} m, lower edge "
@@ -223,6 +258,8 @@ def search(args) -> dict:
     return {"no_load_speed_scale": args.no_load_speed_scale, "lead_in": args.policy or "standing",
             "command_v_x": args.command if args.policy else 0.0, "lead_in_s": start * env.control_dt,
             "worlds": args.worlds, "generations": args.generations, "seed": args.seed, "knots": args.knots,
+            "leaps": args.leaps, "flight_hold_steps": hold_steps, "max_stance_s": args.max_stance_s,
+            "best_series_s": best["series"],
             "min_flight_speed": args.min_flight_speed, "best_rise_m": best["rise"], "best_flight_s": best["flight_s"],
             "best_flight_speed": best["speed"], "objective": args.objective, "bar_depth": args.thickness,
             "max_pitch_deg": args.max_pitch_deg,
@@ -236,7 +273,8 @@ def record_best(args, result: dict, path: str) -> None:
     benchmarks/leap_limits.py)."""
     env = jump_env(1, args.no_load_speed_scale, args.seed, result["command_v_x"])
     lead_in, start = lead_in_driver(args, env)
-    schedule = schedule_actions(np.asarray(result["best_schedule"])[None])
+    schedule = schedule_actions(np.asarray(result["best_schedule"])[None], result["leaps"],
+                                result["flight_hold_steps"])
     step = [0]
 
     def replay(obs) -> torch.Tensor:
@@ -262,6 +300,12 @@ def main() -> None:
     p.add_argument("--lead-in-s", type=float, default=2.0, help="how long it runs before the schedule starts")
     p.add_argument("--min-flight-speed", type=float,
                    help="count only flights whose base moves forward this fast on average (m/s; default: any)")
+    p.add_argument("--leaps", type=int, default=1,
+                   help="search for this many flights in a row and keep the longest shortest one (default: one)")
+    p.add_argument("--flight-hold-s", type=float, default=0.4,
+                   help="--leaps 2 or more: how long each leap's held knot lasts before the next leap's knots (s)")
+    p.add_argument("--max-stance-s", type=float, default=0.3,
+                   help="--leaps 2 or more: the most time on the ground between one touchdown and the next take-off")
     p.add_argument("--out")
     p.add_argument("--record", help="write the best jump as a rollout file here")
     p.add_argument("--objective", choices=("flight", "clearance"), default="flight",
@@ -271,9 +315,12 @@ def main() -> None:
     p.add_argument("--max-pitch-deg", type=float, default=30.0,
                    help="--objective clearance: the trunk's nose-up or -down angle may not exceed this (deg)")
     args = p.parse_args()
+    if args.leaps < 1:
+        p.error(f"--leaps must be 1 or more, got {args.leaps}")
     result = search(args)
-    print(f"best: flight {result['best_flight_s']:.2f} s, rise {result['best_rise_m']:.3f} m at "
-          f"{result['best_flight_speed']:.2f} m/s (generation "
+    series = ", ".join(f"{t0:.2f} .. {t1:.2f}" for t0, t1 in result["best_series_s"])
+    print(f"best: shortest flight {result['best_flight_s']:.2f} s (flights at {series} s into the schedule), lowest "
+          f"rise {result['best_rise_m']:.3f} m at {result['best_flight_speed']:.2f} m/s (generation "
           f"{result['found_in_generation']})")
     if args.record:
         record_best(args, result, args.record)

@@ -1,4 +1,4 @@
-"""benchmarks/reference_flight_pay.py and reference_jumps_only.py, on a clip whose answers are known."""
+"""benchmarks/reference_flight_pay.py, reference_jumps_only.py and jump_limit.py, on inputs whose answers are known."""
 
 import importlib.util
 from pathlib import Path
@@ -23,6 +23,7 @@ def _benchmark(name: str):
 
 reference_flight_pay = _benchmark("reference_flight_pay")
 reference_jumps_only = _benchmark("reference_jumps_only")
+jump_limit = _benchmark("jump_limit")
 
 
 def hop_clip(speed: float, lift: float, n: int = 40, dt: float = 0.02) -> MotionClip:
@@ -63,3 +64,57 @@ def test_a_bound_becomes_a_running_jump_at_its_speed():
     assert (leap.root_pos[-1, 0] - leap.root_pos[0, 0]) / leap.duration == pytest.approx(2.0, rel=1e-6)
     durations, _ = flight_phases(leap)
     assert durations.max() == pytest.approx(0.4, abs=leap.frame_duration)
+
+
+def flight_log(flights: list[tuple[int, int]], steps: int, reset_at: int | None = None):
+    """One world's airborne, feet-down, base x / z and alive columns: airborne on [take-off, touchdown) of each
+    flight, feet down elsewhere, the base at 1 m/s and 0.30 m on the ground, 0.30 m + 0.01 m per airborne step into
+    the flight; alive until reset_at."""
+    air = np.zeros((steps, 1), bool)
+    z = np.full((steps, 1), 0.30)
+    for t0, t1 in flights:
+        air[t0:t1] = True
+        z[t0:t1, 0] += 0.01 * np.arange(1, t1 - t0 + 1)
+    alive = np.ones((steps, 1), bool)
+    if reset_at is not None:
+        alive[reset_at:] = False
+    x = (np.arange(steps) * 0.02)[:, None]
+    return air, ~air, x, z, alive
+
+
+def test_the_longest_landed_flight_is_found_and_one_ending_in_a_reset_is_not():
+    steps = 100
+    air, feet, x, z, alive = flight_log([(12, 17), (30, 38), (60, 80)], steps, reset_at=90)
+    duration, rise, speed, settled, series = jump_limit.landed_flights(air, feet, x, z, alive, 0.02, start=10)
+    # the 20-step flight ends 10 steps before the reset, inside LANDED_STEPS (15): the 8-step one is the best
+    assert series[0] == [(30, 38)] and settled[0] == 38 + jump_limit.LANDED_STEPS
+    assert duration[0] == pytest.approx(8 * 0.02) and rise[0] == pytest.approx(0.08) and speed[0] == pytest.approx(1.0)
+
+
+def test_a_series_of_leaps_keeps_the_longest_shortest_flight_with_short_stances():
+    steps = 120
+    #           5 steps   8 steps  stance 4  10 steps  stance 20  12 steps
+    flights = [(12, 17), (30, 38), (42, 52), (72, 84)]
+    air, feet, x, z, alive = flight_log(flights, steps)
+    two = jump_limit.landed_flights(air, feet, x, z, alive, 0.02, 10, leaps=2, max_stance_steps=5)
+    assert two[4][0] == [(30, 38), (42, 52)] and two[0][0] == pytest.approx(8 * 0.02)
+    assert two[1][0] == pytest.approx(0.08)  # the smaller of the two rises
+    # a longer stance allowed: (42, 52) then (72, 84) has the longer shortest flight
+    loose = jump_limit.landed_flights(air, feet, x, z, alive, 0.02, 10, leaps=2, max_stance_steps=20)
+    assert loose[4][0] == [(42, 52), (72, 84)] and loose[0][0] == pytest.approx(10 * 0.02)
+    three = jump_limit.landed_flights(air, feet, x, z, alive, 0.02, 10, leaps=3, max_stance_steps=5)
+    assert three[4][0] == [] and three[0][0] == 0 and three[3][0] == -1
+
+
+def test_a_schedule_of_two_leaps_holds_each_knot_its_steps():
+    knots, hold = 3, 7
+    params = np.arange(2 * (knots + 1) * jump_limit.TARGETS, dtype=np.float64).reshape(1, 2 * (knots + 1), -1)
+    actions = jump_limit.schedule_actions(params, leaps=2, flight_hold_steps=hold)
+    per_knot = [jump_limit.STEPS_PER_KNOT] * knots + [hold] + [jump_limit.STEPS_PER_KNOT] * knots + [
+        jump_limit.HOLD_STEPS]
+    assert actions.shape == (sum(per_knot), 1, aliengo.NUM_JOINTS)
+    knot_of_step = np.repeat(np.arange(len(per_knot)), per_knot)
+    fl_thigh, rr_calf = 1, aliengo.NUM_JOINTS - 1  # joints leg by leg (FL, FR, RL, RR), each hip, thigh, calf
+    assert np.array_equal(actions[:, 0, fl_thigh], params[0, knot_of_step, 0])  # front thigh
+    assert np.array_equal(actions[:, 0, rr_calf], params[0, knot_of_step, 3])  # rear calf
+    assert np.array_equal(actions[:, 0, 0], np.zeros(len(knot_of_step)))  # hips at nominal
