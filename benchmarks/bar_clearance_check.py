@@ -41,7 +41,7 @@ def lead_in_and_schedule(args, result: dict | None, env):
                                    lead_in_s=result["lead_in_s"])
     lead_in, start = lead_in_driver(lead_args, env)
     params = np.repeat(np.asarray(result["best_schedule"])[None], env.num_envs, axis=0)
-    return lead_in, start, schedule_actions(params, result.get("leaps", 1), result.get("flight_hold_steps", 0))
+    return lead_in, start, schedule_actions(params, result.get("leaps", 1))
 
 
 def place_gates(env, gates: np.ndarray) -> None:

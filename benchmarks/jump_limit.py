@@ -9,15 +9,15 @@ stance or, with --policy, from a low level's own run at a command. `--objective 
 longest flight (nothing on the ground, ending on the feet, standing 0.3 s later); `--objective clearance` those under
 which a best-placed gate may have the highest lower edge (benchmarks/bar_clearance.py) up to 0.3 s after such a
 flight, with the trunk pitched no more than --max-pitch-deg; either optionally only while keeping a forward speed.
-`--leaps N` asks whether the motors can fly such a leap again and again, as a running jump does: the schedule holds N
-leaps of knots in a row, and the flight objective keeps the longest shortest flight of N landed flights, each
-taking off within --max-stance-s of the last touchdown.
+`--leaps N` asks whether the motors can fly such a leap again and again, as a running jump does: the knots are one
+cycle, played N times in a row before the held knot, and the flight objective keeps the longest shortest flight of N
+landed flights, each taking off within --max-stance-s of the last touchdown.
 Run it once per motor line (`--no-load-speed-scale`: 1 is our model; a large value, e.g. 1000, is a flat clip at the
 peak torque, as legged_gym and AMP_for_hardware clip) and compare.
 
 usage: python benchmarks/jump_limit.py [--no-load-speed-scale 1.0] [--worlds 256] [--generations 30] [--seed 0]
        [--policy checkpoints/low/policy.pt --command 2.4 --lead-in-s 2.0 --min-flight-speed 2.0]
-       [--objective flight|clearance] [--leaps 2 --flight-hold-s 0.4 --max-stance-s 0.3] [--out result.json]
+       [--objective flight|clearance] [--leaps 3 --knots 16 --max-stance-s 0.3] [--out result.json]
        [--record jump.npz]
 With --policy the jump starts from that low level's run at the command instead of from standing: all worlds run the
 same (no randomisation) until the schedule takes over, --lead-in-s later. Prints per generation the best flight, its
@@ -67,18 +67,17 @@ def jump_env(worlds: int, no_load_speed_scale: float, seed: int, v_x: float, gat
     return LowLevelEnv(cfg)
 
 
-def schedule_actions(params: np.ndarray, leaps: int = 1, flight_hold_steps: int = 0) -> np.ndarray:
-    """(W, leaps * (knots + 1), 4) symmetric targets -> (T, W, 12) actions of the open-loop part of the rollout. Each
-    leap is `knots` knots of STEPS_PER_KNOT steps and one held knot: flight_hold_steps long between leaps (the flight,
-    after which the next leap's knots land it and push off again), HOLD_STEPS after the last."""
-    w, n = params.shape[:2]
-    k = n // leaps
-    leg = np.zeros((w, n, aliengo.NUM_LEGS, len(aliengo.JOINT_KINDS)), np.float32)
+def schedule_actions(params: np.ndarray, cycles: int = 1) -> np.ndarray:
+    """(W, knots + 1, 4) symmetric targets -> (T, W, 12) actions of the open-loop part of the rollout: the first
+    `knots` knots of STEPS_PER_KNOT steps each, played `cycles` times in a row as a running jump repeats its cycle,
+    then the last knot held HOLD_STEPS."""
+    w, k = params.shape[:2]
+    leg = np.zeros((w, k, aliengo.NUM_LEGS, len(aliengo.JOINT_KINDS)), np.float32)
     leg[:, :, :2, 1], leg[:, :, :2, 2] = params[:, :, None, 0], params[:, :, None, 1]  # FL, FR
     leg[:, :, 2:, 1], leg[:, :, 2:, 2] = params[:, :, None, 2], params[:, :, None, 3]  # RL, RR
-    holds = [flight_hold_steps] * (leaps - 1) + [HOLD_STEPS]
-    repeats = [r for hold in holds for r in [STEPS_PER_KNOT] * (k - 1) + [hold]]
-    per_step = np.repeat(leg.reshape(w, n, aliengo.NUM_JOINTS), repeats, axis=1)
+    knots = leg.reshape(w, k, aliengo.NUM_JOINTS)
+    cycle = np.repeat(knots[:, :-1], STEPS_PER_KNOT, axis=1)
+    per_step = np.concatenate([cycle] * cycles + [np.repeat(knots[:, -1:], HOLD_STEPS, axis=1)], axis=1)
     return per_step.transpose(1, 0, 2)
 
 
@@ -219,8 +218,8 @@ def search(args) -> dict:
     lead_in, start = lead_in_driver(args, env)
     geometry = sim_shape_points(env.sim)
     rng = np.random.default_rng(args.seed)
-    shape = (args.leaps * (args.knots + 1), TARGETS)
-    hold_steps, max_stance_steps = (int(round(t / env.control_dt)) for t in (args.flight_hold_s, args.max_stance_s))
+    shape = (args.knots + 1, TARGETS)
+    max_stance_steps = int(round(args.max_stance_s / env.control_dt))
     mean, std = np.zeros(shape), np.full(shape, args.init_std)
     elites = max(2, args.worlds // 8)
     best = {"score": -np.inf}
@@ -228,7 +227,7 @@ def search(args) -> dict:
     for gen in range(args.generations):
         params = np.clip(mean + std * rng.standard_normal((args.worlds, *shape)), -ACTION_BOUND, ACTION_BOUND)
         params[0] = best["params"] if "params" in best else mean  # keep the best so far in the population
-        out = rollout(env, lead_in, start, schedule_actions(params, args.leaps, hold_steps))
+        out = rollout(env, lead_in, start, schedule_actions(params, args.leaps))
         (duration, rise, speed, settled, series), value = series_score(out, env.control_dt, start, min_speed,
                                                                        args.leaps, max_stance_steps)
         edge = np.full(args.worlds, np.nan)
@@ -258,7 +257,7 @@ def search(args) -> dict:
     return {"no_load_speed_scale": args.no_load_speed_scale, "lead_in": args.policy or "standing",
             "command_v_x": args.command if args.policy else 0.0, "lead_in_s": start * env.control_dt,
             "worlds": args.worlds, "generations": args.generations, "seed": args.seed, "knots": args.knots,
-            "leaps": args.leaps, "flight_hold_steps": hold_steps, "max_stance_s": args.max_stance_s,
+            "leaps": args.leaps, "max_stance_s": args.max_stance_s,
             "best_series_s": best["series"],
             "min_flight_speed": args.min_flight_speed, "best_rise_m": best["rise"], "best_flight_s": best["flight_s"],
             "best_flight_speed": best["speed"], "objective": args.objective, "bar_depth": args.thickness,
@@ -273,8 +272,7 @@ def record_best(args, result: dict, path: str) -> None:
     benchmarks/leap_limits.py)."""
     env = jump_env(1, args.no_load_speed_scale, args.seed, result["command_v_x"])
     lead_in, start = lead_in_driver(args, env)
-    schedule = schedule_actions(np.asarray(result["best_schedule"])[None], result["leaps"],
-                                result["flight_hold_steps"])
+    schedule = schedule_actions(np.asarray(result["best_schedule"])[None], result["leaps"])
     step = [0]
 
     def replay(obs) -> torch.Tensor:
@@ -301,9 +299,8 @@ def main() -> None:
     p.add_argument("--min-flight-speed", type=float,
                    help="count only flights whose base moves forward this fast on average (m/s; default: any)")
     p.add_argument("--leaps", type=int, default=1,
-                   help="search for this many flights in a row and keep the longest shortest one (default: one)")
-    p.add_argument("--flight-hold-s", type=float, default=0.4,
-                   help="--leaps 2 or more: how long each leap's held knot lasts before the next leap's knots (s)")
+                   help="play the knots this many times in a row and keep the longest shortest of as many landed "
+                        "flights in a row (default: one)")
     p.add_argument("--max-stance-s", type=float, default=0.3,
                    help="--leaps 2 or more: the most time on the ground between one touchdown and the next take-off")
     p.add_argument("--out")

@@ -106,15 +106,15 @@ def test_a_series_of_leaps_keeps_the_longest_shortest_flight_with_short_stances(
     assert three[4][0] == [] and three[0][0] == 0 and three[3][0] == -1
 
 
-def test_a_schedule_of_two_leaps_holds_each_knot_its_steps():
-    knots, hold = 3, 7
-    params = np.arange(2 * (knots + 1) * jump_limit.TARGETS, dtype=np.float64).reshape(1, 2 * (knots + 1), -1)
-    actions = jump_limit.schedule_actions(params, leaps=2, flight_hold_steps=hold)
-    per_knot = [jump_limit.STEPS_PER_KNOT] * knots + [hold] + [jump_limit.STEPS_PER_KNOT] * knots + [
-        jump_limit.HOLD_STEPS]
+def test_a_schedule_of_three_leaps_plays_its_knots_three_times_then_holds_the_last():
+    knots = 3
+    params = np.arange((knots + 1) * jump_limit.TARGETS, dtype=np.float64).reshape(1, knots + 1, -1)
+    actions = jump_limit.schedule_actions(params, cycles=3)
+    per_knot = [jump_limit.STEPS_PER_KNOT] * knots * 3 + [jump_limit.HOLD_STEPS]
     assert actions.shape == (sum(per_knot), 1, aliengo.NUM_JOINTS)
-    knot_of_step = np.repeat(np.arange(len(per_knot)), per_knot)
+    knot_of_step = np.repeat(list(range(knots)) * 3 + [knots], per_knot)
     fl_thigh, rr_calf = 1, aliengo.NUM_JOINTS - 1  # joints leg by leg (FL, FR, RL, RR), each hip, thigh, calf
     assert np.array_equal(actions[:, 0, fl_thigh], params[0, knot_of_step, 0])  # front thigh
     assert np.array_equal(actions[:, 0, rr_calf], params[0, knot_of_step, 3])  # rear calf
     assert np.array_equal(actions[:, 0, 0], np.zeros(len(knot_of_step)))  # hips at nominal
+    assert np.array_equal(jump_limit.schedule_actions(params), actions[-(knots * 2 + jump_limit.HOLD_STEPS):])
