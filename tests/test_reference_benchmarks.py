@@ -117,4 +117,5 @@ def test_a_schedule_of_three_leaps_plays_its_knots_three_times_then_holds_the_la
     assert np.array_equal(actions[:, 0, fl_thigh], params[0, knot_of_step, 0])  # front thigh
     assert np.array_equal(actions[:, 0, rr_calf], params[0, knot_of_step, 3])  # rear calf
     assert np.array_equal(actions[:, 0, 0], np.zeros(len(knot_of_step)))  # hips at nominal
-    assert np.array_equal(jump_limit.schedule_actions(params), actions[-(knots * 2 + jump_limit.HOLD_STEPS):])
+    one_cycle_steps = knots * jump_limit.STEPS_PER_KNOT + jump_limit.HOLD_STEPS
+    assert np.array_equal(jump_limit.schedule_actions(params), actions[-one_cycle_steps:])  # its last cycle + hold
