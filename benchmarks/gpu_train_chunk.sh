@@ -17,7 +17,8 @@ mkdir -p "$OUT/$TASK" "$KEEP/$TASK"
 newest() { ls -t "$KEEP/$1"/*/model_*.pt 2>/dev/null | head -1; }
 RESUME=${RESUME:-$(newest "$TASK")}
 RESUME_ARGS=()
-[ -n "$RESUME" ] && RESUME_ARGS=(--checkpoint "$RESUME") && echo "resuming from $RESUME"
+if [ -n "$RESUME" ]; then RESUME_ARGS=(--checkpoint "$RESUME") && echo "resuming from $RESUME"
+else echo "no RESUME and no checkpoint under $KEEP/$TASK: training from scratch"; fi
 LOW_ARGS=()
 if [ "$TASK" = high ] && [[ "${ARGS:-}" != *--low* ]]; then
   LOW=$(newest low); [ -n "$LOW" ] || { echo "no low-level checkpoint under $KEEP/low: pass ARGS=--low FILE"; exit 2; }
