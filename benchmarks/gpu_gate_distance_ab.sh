@@ -18,26 +18,22 @@ REPO=$(dirname "$HERE")
 HIGH=${HIGH:-$REPO/checkpoints/high/policy.pt}
 LOW=${LOW:-$REPO/checkpoints/low/policy.pt}
 STAGE=$(mktemp -d)
-kept() { ls "$1"/"${2:-high}"/*/model_*.pt >/dev/null 2>&1; }
 WIDE=/tmp/keep_dist_start.pt
-kept /tmp/keep_dist || [ -f "$WIDE" ] || python3 -m consjump.training.widen "$HIGH" "$WIDE" || exit 2
-spec_resume=$(kept /tmp/keep_spec || echo "$HIGH")
-dist_resume=$(kept /tmp/keep_dist || echo "$WIDE")
+[ -f "$WIDE" ] || python3 -m consjump.training.widen "$HIGH" "$WIDE" || exit 2
 # shellcheck source=side_by_side.sh
 source "$HERE/side_by_side.sh"
 chunk_spec() {
-  OUT=$STAGE/spec KEEP=/tmp/keep_spec TASK=high RESUME=$spec_resume ARGS="--low $LOW ${EXTRA:-}" \
+  OUT=$STAGE/spec KEEP=/tmp/keep_spec TASK=high START=$HIGH ARGS="--low $LOW ${EXTRA:-}" \
     bash "$HERE/gpu_train_chunk.sh"
 }
 chunk_dist() {
-  OUT=$STAGE/dist KEEP=/tmp/keep_dist TASK=high RESUME=$dist_resume \
+  OUT=$STAGE/dist KEEP=/tmp/keep_dist TASK=high START=$WIDE \
     ARGS="--low $LOW --set gate_distance_obs=true ${EXTRA:-}" bash "$HERE/gpu_train_chunk.sh"
 }
 arms=(spec dist)
 if [ -n "${LOW_EXTRA:-}" ]; then
-  low_resume=$(kept /tmp/keep_low low || echo "$LOW")
   chunk_low() {
-    OUT=$STAGE/low KEEP=/tmp/keep_low TASK=low NUM_ENVS=${LOW_ENVS:-8192} RESUME=$low_resume ARGS="$LOW_EXTRA" \
+    OUT=$STAGE/low KEEP=/tmp/keep_low TASK=low NUM_ENVS=${LOW_ENVS:-8192} START=$LOW ARGS="$LOW_EXTRA" \
       bash "$HERE/gpu_train_chunk.sh"
   }
   arms+=(low)

@@ -14,12 +14,11 @@ OUT=${OUT:?set OUT}
 HERE=$(cd "$(dirname "$0")" && pwd)
 LOW=${LOW:-$(dirname "$HERE")/checkpoints/low/policy.pt}
 STAGE=$(mktemp -d)
-kept() { ls "$1"/low/*/model_*.pt >/dev/null 2>&1; }
 # shellcheck source=side_by_side.sh
 source "$HERE/side_by_side.sh"
 chunk() {  # chunk ARM EXTRA
-  local start="LOW_${1^^}" resume; resume=$(kept "/tmp/keep_$1" || echo "${!start:-$LOW}")
-  OUT=$STAGE/$1 KEEP=/tmp/keep_$1 TASK=low RESUME=$resume ARGS="$2" bash "$HERE/gpu_train_chunk.sh"
+  local start="LOW_${1^^}"
+  OUT=$STAGE/$1 KEEP=/tmp/keep_$1 TASK=low START=${!start:-$LOW} ARGS="$2" bash "$HERE/gpu_train_chunk.sh"
 }
 chunk_a() { chunk a "${A_EXTRA:-}"; }
 chunk_b() { chunk b "${B_EXTRA:-}"; }

@@ -2,9 +2,10 @@
 # One resumable training chunk on the device machine (TRAINING.md): `consjump train low|high` for at most
 # BUDGET_S seconds, stopped by SIGINT (which saves model_<it>.pt). Runs live under KEEP (default /tmp/keep, which
 # the device machine keeps between calls while it stays warm); a chunk resumes from the newest checkpoint there
-# (or from RESUME, e.g. a carried file after the machine went cold). The newest run's last checkpoint, config and
+# (or from RESUME, e.g. a carried file after the machine went cold; START is used only while nothing is kept, so an
+# A/B arm begins from its own file and later calls continue it). The newest run's last checkpoint, config and
 # TensorBoard events are copied to $OUT/<task>/<run>/, the log to $OUT/train_<task>.log.
-# usage: TASK=low|high BUDGET_S=500 [NUM_ENVS=4096] [RESUME=path/model_N.pt] [ARGS="--set ..."] \
+# usage: TASK=low|high BUDGET_S=500 [NUM_ENVS=4096] [RESUME|START=path/model_N.pt] [ARGS="--set ..."] \
 #        bash benchmarks/gpu_train_chunk.sh
 # TASK=high trains over the newest low-level checkpoint under KEEP unless ARGS gives --low.
 # Run it from /tmp (cd there first): in the checkout's root, `python3 -m consjump` would import the source tree,
@@ -16,9 +17,10 @@ KEEP=${KEEP:-/tmp/keep}
 mkdir -p "$OUT/$TASK" "$KEEP/$TASK"
 newest() { ls -t "$KEEP/$1"/*/model_*.pt 2>/dev/null | head -1; }
 RESUME=${RESUME:-$(newest "$TASK")}
+RESUME=${RESUME:-${START:-}}
 RESUME_ARGS=()
 if [ -n "$RESUME" ]; then RESUME_ARGS=(--checkpoint "$RESUME") && echo "resuming from $RESUME"
-else echo "no RESUME and no checkpoint under $KEEP/$TASK: training from scratch"; fi
+else echo "no RESUME, no checkpoint under $KEEP/$TASK and no START: training from scratch"; fi
 LOW_ARGS=()
 if [ "$TASK" = high ] && [[ "${ARGS:-}" != *--low* ]]; then
   LOW=$(newest low); [ -n "$LOW" ] || { echo "no low-level checkpoint under $KEEP/low: pass ARGS=--low FILE"; exit 2; }
