@@ -86,6 +86,8 @@ class RewardConfig:
     # feet_air_height is also multiplied by exp(-4 |v_cmd_xy - v_xy|^2), the linear tracking kernel (our choice: a
     # resumed GPU run gave up speed for foot height, which the ungated term paid better; TRAINING.md, session 8).
     air_gated_by_tracking: bool = True
+    # flight_base_height pays the base's height above this floor (m); 0 pays the whole height (kernels/rewards.py).
+    flight_height_floor: float = 0.0
 
 
 @dataclass
@@ -122,6 +124,9 @@ class LowLevelEnvConfig:
         lo, hi = self.rewards.air_command_ramp
         if lo > hi:
             raise ValueError(f"rewards.air_command_ramp: lower end {lo} above upper end {hi}")
+        if not 0.0 <= self.rewards.flight_height_floor < float("inf"):
+            raise ValueError(f"rewards.flight_height_floor must be a finite height >= 0 m, got "
+                             f"{self.rewards.flight_height_floor}")
         unknown = set(self.rewards.weights) - {name for name, _, _ in TERMS}
         if unknown:
             raise ValueError(f"rewards.weights: unknown terms {sorted(unknown)}")

@@ -15,7 +15,7 @@ TERMS = (
     ("track_lin_vel_xy", TASK, 1.0),  # exp(-4 |v_cmd_xy - v_xy|^2)
     ("track_ang_vel_z", TASK, 0.5),  # exp(-4 (w_cmd_z - w_z)^2)
     ("feet_air_height", TASK, 2.4),  # m_air * sum_i h_foot_i * ramp(commanded v_x) [* track_lin_vel_xy's kernel]
-    ("flight_base_height", TASK, 0.0),  # m_air * z_base * ramp(commanded v_x) [* track_lin_vel_xy's kernel]
+    ("flight_base_height", TASK, 0.0),  # m_air * max(z_base - floor, 0) * ramp(commanded v_x) [* track_lin's kernel]
     ("gait_pace", TASK, 0.5),  # (lateral - diagonal contact agreement) * (1 - ramp(commanded v_x)), v_x command > 0
     ("torques", REGULARISATION, -1.0e-5),  # ||tau||^2
     ("action_rate", REGULARISATION, -0.01),  # ||a_t - a_{t-1}||^2
@@ -24,7 +24,9 @@ TERMS = (
 # flight_base_height is not SPEC's (weight 0 is SPEC's reward): feet_air_height pays the sum of the foot heights, which
 # a policy earns by folding its legs up under a body that barely rises (TRAINING.md, session 7), while the gate needs
 # a longer flight (~0.44 s in the paper, 0.35 s ours). In flight the base follows its ballistic arc, so its height
-# can only be bought at take-off, and the term's sum over one flight grows with the flight's length and apex.
+# can only be bought at take-off, and the term's sum over one flight grows with the flight's length and apex. With
+# floor = 0 a flight's pay is nearly its length times the take-off height, so two short hops earn what one long leap
+# does; a floor near the take-off height pays the rise above it, which grows with the square of the flight's length.
 TERM_NAMES = tuple(t[0] for t in TERMS)
 NUM_TERMS = wp.constant(len(TERMS))
 
@@ -67,6 +69,7 @@ def low_level_rewards(
     air_ramp_lo: float,
     air_ramp_hi: float,
     air_gated_by_tracking: int,
+    flight_floor: float,
     weights: wp.array(dtype=float),
     groups: wp.array(dtype=int),
     task_ratio: float,
@@ -107,7 +110,7 @@ def low_level_rewards(
         track_lin,
         wp.exp(-tracking_sharpness * ez * ez),
         flight * heights,
-        flight * base_pos(joint_q, w)[2],
+        flight * wp.max(base_pos(joint_q, w)[2] - flight_floor, 0.0),
         pace,
         tau2,
         rate2,

@@ -50,6 +50,16 @@ def test_out_of_range_gate_sizes(field, value, message):
         cfg.validate()
 
 
+@pytest.mark.parametrize("floor", [-0.1, float("inf"), float("nan")])
+def test_bad_flight_height_floor(floor):
+    cfg = apply_overrides(LowLevelEnvConfig(), ["rewards.flight_height_floor=0.5"])
+    assert cfg.rewards.flight_height_floor == 0.5
+    cfg.validate()
+    cfg.rewards.flight_height_floor = floor
+    with pytest.raises(ValueError, match="rewards.flight_height_floor must be a finite height"):
+        cfg.validate()
+
+
 def test_unknown_reward_term_and_bad_override():
     cfg = LowLevelEnvConfig()
     cfg.rewards.weights["flying"] = 1.0

@@ -181,8 +181,9 @@ def test_amp_state_matches_numpy(rng):
     np.testing.assert_allclose(o[:, L.BASE_HEIGHT], q[:, 2:3], rtol=1e-6)
 
 
+@pytest.mark.parametrize("floor", [0.0, 0.45])
 @pytest.mark.parametrize("gated", [0, 1])
-def test_low_level_rewards_term_by_term(rng, gated):
+def test_low_level_rewards_term_by_term(rng, gated, floor):
     q, qd = random_states(rng, N)
     qd_prev = rng.normal(size=(N, 12)).astype(np.float32)
     cmd = rng.uniform(-1, 2.6, (N, 3)).astype(np.float32)
@@ -201,8 +202,8 @@ def test_low_level_rewards_term_by_term(rng, gated):
     sums = wp.array(np.ones((N, rewards.NUM_TERMS), np.float32), dtype=float, device=DEV)
     wp.launch(rewards.low_level_rewards, N, [
         arr(q.ravel()), arr(qd.ravel()), arr(qd_prev), arr(cmd), arr(h), arr(contact), arr(air), arr(tau), arr(a),
-        arr(a_prev), dt, sharp, ramp_lo, ramp_hi, gated, arr(weights), arr(groups, int), r_task, r_reg, terms, rew,
-        sums], device=DEV)
+        arr(a_prev), dt, sharp, ramp_lo, ramp_hi, gated, floor, arr(weights), arr(groups, int), r_task, r_reg, terms,
+        rew, sums], device=DEV)
     v = rotate_inv(q[:, 3:7], qd[:, :3])
     om = rotate_inv(q[:, 3:7], qd[:, 3:6])
     track_lin = np.exp(-4 * ((cmd[:, 0] - v[:, 0]) ** 2 + (cmd[:, 1] - v[:, 1]) ** 2))
@@ -213,7 +214,7 @@ def test_low_level_rewards_term_by_term(rng, gated):
         track_lin,
         np.exp(-4 * (cmd[:, 2] - om[:, 2]) ** 2),
         air * h.sum(1) * fast * (track_lin if gated else 1),
-        air * q[:, 2] * fast * (track_lin if gated else 1),
+        air * np.maximum(q[:, 2] - floor, 0) * fast * (track_lin if gated else 1),
         pace,
         (tau ** 2).sum(1),
         ((a - a_prev) ** 2).sum(1),
@@ -256,7 +257,7 @@ def test_gait_pace_scores_canonical_gaits():
     wp.launch(rewards.low_level_rewards, n, [
         arr(q.ravel()), arr(np.zeros(n * 18, np.float32)), arr(zeros12), arr(cmd), arr(np.zeros((n, 4), np.float32)),
         arr(contact), arr(np.zeros(n, np.float32)), arr(zeros12), arr(zeros12), arr(zeros12), 0.02, 4.0, 1.2, 2.0, 1,
-        arr(weights), arr(groups, int), 1.0, 0.5, terms, rew, sums], device=DEV)
+        0.0, arr(weights), arr(groups, int), 1.0, 0.5, terms, rew, sums], device=DEV)
     expected = [slow for _, slow, _ in patterns.values()] + [fast for _, _, fast in patterns.values()]
     np.testing.assert_allclose(rew.numpy(), expected, atol=1e-6)
 
