@@ -37,12 +37,17 @@ def hop_clip(speed: float, lift: float, n: int = 40, dt: float = 0.02) -> Motion
 
 
 @pytest.mark.parametrize("speed, ramp_share", [(2.4, 1.0), (1.6, 0.5), (1.0, 0.0)])
-def test_flight_pay_is_weight_times_ramp_times_airborne_foot_heights(speed, ramp_share):
-    v_x, airborne, pay = reference_flight_pay.flight_pay(hop_clip(speed, lift=0.1), 2.4, (1.2, 2.0))
-    assert v_x == pytest.approx(speed)
-    assert airborne == pytest.approx(0.5)
-    # half the frames airborne, four feet 0.1 m up each, weight 2.4, ramp (v - 1.2) / 0.8 clipped to [0, 1]
-    assert pay == pytest.approx(2.4 * ramp_share * 0.5 * 4 * 0.1, abs=1e-9)
+def test_flight_pay_is_ramp_times_airborne_foot_and_base_heights(speed, ramp_share):
+    clip = hop_clip(speed, lift=0.1)
+    flight_z = clip.root_pos[-1, 2]
+    for floor, above in [(0.0, flight_z), (flight_z - 0.04, 0.04), (flight_z + 0.01, 0.0)]:
+        v_x, airborne, feet, base = reference_flight_pay.flight_pay(clip, 2.4, (1.2, 2.0), floor)
+        assert v_x == pytest.approx(speed)
+        assert airborne == pytest.approx(0.5)
+        # half the frames airborne, four feet 0.1 m up each, weight 2.4, ramp (v - 1.2) / 0.8 clipped to [0, 1]
+        assert feet == pytest.approx(2.4 * ramp_share * 0.5 * 4 * 0.1, abs=1e-9)
+        # the base term at unit weight: the airborne half of the frames, the base `above` m over the floor
+        assert base == pytest.approx(ramp_share * 0.5 * above, abs=1e-9)
 
 
 def test_a_jump_is_cut_to_its_flight_and_the_margin_either_side():
