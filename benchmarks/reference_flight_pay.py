@@ -1,14 +1,13 @@
 """What the low level's flight terms would pay per control step to a policy that moved exactly as each reference clip:
 whether the task reward and the style reward ask for the same flight (TRAINING.md, sessions 24 and 33).
 
-The terms are the reward kernel's feet_air_height, weight x m_air x (sum of the four foot heights above the ground)
-x ramp(commanded v_x) x tracking kernel, and flight_base_height, the same with the base's height above
-rewards.flight_height_floor in place of the foot heights (printed per unit weight, as its default weight is 0).
-Here the command is the clip's own mean forward speed and the tracking is
-perfect (kernel 1), m_air is "no foot within validate.CONTACT_HEIGHT of the ground" (the sim's is "every contact
-force below 1 N"), and the mean is over the clip's frames, as the AMP sampler draws times uniformly. A policy's own
-per-step value of the term is what `benchmarks/low_reward_by_action_noise.py CKPT --noise-std 0 --set
-"commands.v_x=(2.2,2.4)"` prints.
+The terms are the reward kernel's feet_air_height, weight x m_air x (sum of the four foot heights above the ground) x
+ramp(commanded v_x) x tracking kernel, and flight_base_height, the same with the base's height above
+rewards.flight_height_floor in place of the foot heights (printed per unit weight, as its default weight is 0). Here the
+command is the clip's own mean forward speed and the tracking is perfect (kernel 1), m_air is "no foot within
+validate.CONTACT_HEIGHT of the ground" (the sim's is "every contact force below 1 N"), and the mean is over the clip's
+frames, as the AMP sampler draws times uniformly. A policy's own per-step value of the term is what
+`benchmarks/low_reward_by_action_noise.py CKPT --noise-std 0 --set "commands.v_x=(2.2,2.4)"` prints.
 
 usage: python benchmarks/reference_flight_pay.py [MOTIONS_DIR] [--set SECTION.FIELD=VALUE ...]
 (default: the built-in library; --set changes the reward config, e.g. rewards.weights.feet_air_height=1.2)"""
@@ -32,9 +31,9 @@ def flight_pay(clip: MotionClip, weight: float, ramp: tuple[float, float], floor
     frame, mean flight_base_height term per frame at unit weight)."""
     speed = float(clip.base_lin_vel[:, 0].mean())
     airborne = airborne_frames(clip)
-    gate = air_command_ramp(speed, *ramp) * airborne
-    feet = weight * float((gate * foot_heights(clip).sum(1)).mean())
-    base = float((gate * np.maximum(clip.root_pos[:, 2] - floor, 0.0)).mean())
+    paid = air_command_ramp(speed, *ramp) * airborne  # the frames either term pays, scaled by the speed ramp
+    feet = weight * float((paid * foot_heights(clip).sum(1)).mean())
+    base = float((paid * np.maximum(clip.root_pos[:, 2] - floor, 0.0)).mean())
     return speed, float(airborne.mean()), feet, base
 
 

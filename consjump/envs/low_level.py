@@ -131,7 +131,7 @@ class LowLevelEnv:
             s.state_0.joint_q, s.state_0.joint_qd, self.joint_qd_prev, self.commands, s.foot_height, s.foot_contact,
             s.all_feet_air, s.torques, s.actions, self.last_actions, self.control_dt, rc.tracking_sharpness,
             *map(float, rc.air_command_ramp), int(rc.air_gated_by_tracking),
-            rc.flight_height_floor, self.reward_weights, self.reward_groups, rc.task_ratio, rc.reg_ratio,
+            float(rc.flight_height_floor), self.reward_weights, self.reward_groups, rc.task_ratio, rc.reg_ratio,
             self.terms, self.reward, self.episode_sums])
         wp.launch(terminations.low_level_terminations, n, [
             s.state_0.joint_q, s.state_0.joint_qd, s.fall_contact, tc.max_tilt, self.max_episode_length,
