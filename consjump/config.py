@@ -184,14 +184,28 @@ def apply_overrides(cfg, overrides: list[str]):
         if isinstance(target, dict):
             if leaf not in target:
                 raise ValueError(f"override {item!r}: no key {leaf!r} in {parents[-1]}; known: {sorted(target)}")
-            target[leaf] = value
+            target[leaf] = _as_number(item, target[leaf], value)
         elif not hasattr(target, leaf):
             raise ValueError(f"override {item!r}: no field {leaf!r} in {type(target).__name__}")
         elif isinstance(getattr(target, leaf), bool):
             setattr(target, leaf, _as_bool(item, value))
         else:
-            setattr(target, leaf, value)
+            setattr(target, leaf, _as_number(item, getattr(target, leaf), value))
     return cfg
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _as_number(item: str, current: object, value: object) -> object:
+    """A numeric field takes a number (an integer given for a float field becomes a float), so a typo is refused here
+    by name instead of failing later as a TypeError in validation or a kernel launch; other fields take the value."""
+    if not _is_number(current):
+        return value
+    if not _is_number(value):
+        raise ValueError(f"override {item!r}: this field is a number, got {value!r}")
+    return float(value) if isinstance(current, float) else value
 
 
 def _as_bool(item: str, value: object) -> bool:

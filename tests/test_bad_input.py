@@ -69,6 +69,12 @@ def test_unknown_reward_term_and_bad_override():
         apply_overrides(LowLevelEnvConfig(), ["sim.nope=1"])
     with pytest.raises(ValueError, match="not of the form"):
         apply_overrides(LowLevelEnvConfig(), ["sim.num_envs"])
+    for item in ["rewards.flight_height_floor=abc", "rewards.tracking_sharpness=true", "rewards.weights.torques=x"]:
+        with pytest.raises(ValueError, match=f"override '{item}': this field is a number"):
+            apply_overrides(LowLevelEnvConfig(), [item])
+    cfg = apply_overrides(LowLevelEnvConfig(), ["rewards.flight_height_floor=1", "sim.num_envs=3"])
+    assert isinstance(cfg.rewards.flight_height_floor, float) and cfg.rewards.flight_height_floor == 1.0
+    assert isinstance(cfg.sim.num_envs, int) and cfg.sim.num_envs == 3
 
 
 def test_override_sets_one_reward_weight_and_refuses_unknown_keys():
