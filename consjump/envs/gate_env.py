@@ -53,7 +53,9 @@ class GateRewardConfig:
 
 @dataclass
 class GateEpisodeConfig:
-    episode_length_s: float = 8.0  # the farthest gate (6 m ahead, 1.8 m aside) takes ~5 s at a pacing speed
+    # The farthest gate centre (6 m ahead, 1.8 m aside: 6.3 m) is 5 s away at a 1.25 m/s pace (SPEC's pacing band:
+    # 0.25 .. 1.57 m/s); an approach averaging under 0.9 m/s cannot pass it and finish the post-passage run in time.
+    episode_length_s: float = 8.0
     post_passage_s: float = 1.0  # land and keep running for this long after passage, then end (termination)
     end_on_miss: bool = True  # crossing the gate plane outside the inner square ends the episode (termination)
 
