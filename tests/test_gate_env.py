@@ -18,7 +18,7 @@ from consjump.envs.gate_env import GateEnv, GateEnvConfig, load_high_level_polic
 from consjump.kernels import gate_events as ge
 from consjump.policy import load_low_level_policy, untrained_low_level_policy
 from consjump.scenes import aliengo
-from consjump.training.high_level import high_runner_cfg, train_high
+from consjump.training.high_level import check_critic_scale, high_runner_cfg, train_high
 from consjump.training.symmetry import mirror_gate_batch, symmetry_cfg
 from rsl_rl.models import MLPModel
 
@@ -285,6 +285,25 @@ def test_fresh_critic_resume_keeps_the_actor_and_starts_the_critic_anew(low_ckpt
         assert (critic_moved.min() > 0.5) == fresh and (critic_moved.max() < 3e-3) != fresh, critic_moved
     with pytest.raises(ValueError, match="--fresh-critic keeps the actor of a checkpoint"):
         train_high(str(low_ckpt), cfg, tiny_runner_cfg(), 1, log_root=str(tmp_path), fresh_critic=True)
+
+
+def test_resuming_a_critic_trained_under_another_reward_scale_is_refused(low_ckpt, tmp_path):
+    ckpt = tmp_path / "model_5.pt"
+    ckpt.write_bytes(b"")
+    check_critic_scale(str(ckpt), 0.01)  # no config beside it: nothing to check
+    # a shipped policy's config from before rewards.scale existed: its critic learnt unscaled returns
+    (tmp_path / "training_config.json").write_text(json.dumps({"env": {"rewards": {"weights": {"passage": 1.0}}}}))
+    with pytest.raises(ValueError, match=r"model_5\.pt: its critic was trained at rewards\.scale=1\.0 .*fresh-critic"):
+        check_critic_scale(str(ckpt), 0.01)
+    check_critic_scale(str(ckpt), 1.0)
+    # a run folder's config.json is the one read
+    (tmp_path / "config.json").write_text(json.dumps({"env": {"rewards": {"scale": 0.01}}}))
+    check_critic_scale(str(ckpt), 0.01)
+    cfg = small_cfg()
+    cfg.rewards.scale = 1.0
+    with pytest.raises(ValueError, match=r"trained at rewards\.scale=0\.01 .*this run uses 1\.0"):
+        train_high(str(low_ckpt), cfg, tiny_runner_cfg(), 1, log_root=str(tmp_path / "runs"), resume_from=str(ckpt))
+    assert not (tmp_path / "runs").exists()  # refused before any run folder is written
 
 
 def test_mirror_loss_training_makes_the_actor_act_alike_on_both_sides(low_ckpt, spy_env, tmp_path):

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 import os
 
 import torch
@@ -14,7 +15,7 @@ from consjump.envs.gate_env import GateEnv, GateEnvConfig
 from consjump.policy import load_low_level_policy, torch_device
 from consjump.training.checkpoints import AtomicOnPolicyRunner
 from consjump.training.ppo_cfg import ppo_runner_cfg
-from consjump.training.runs import learn, start_run_dir
+from consjump.training.runs import config_beside, learn, start_run_dir
 
 LOG_ROOT = os.path.join("logs", "high")
 
@@ -23,6 +24,20 @@ def high_runner_cfg() -> dict:
     """Plain PPO with the low level's network shape and settings; a smaller initial std than the low level's,
     since the actions are commands in m/s and rad/s, not joint offsets."""
     return ppo_runner_cfg(init_std=0.5)
+
+
+def check_critic_scale(resume_from: str, scale: float) -> None:
+    """Refuse to resume a critic trained under another rewards.scale: its values are off by the ratio, and the
+    advantages they give mislead the actor until the critic catches up (session 40: the shipped critic, trained at
+    scale 1, let the actor's noise grow from 0.11 to 0.6 and its success fall to 0 in 434 GPU iterations). A config
+    without the field predates it, so scale 1; a checkpoint without a config beside it cannot be checked."""
+    path, recorded = config_beside(resume_from)
+    if path is None:
+        return
+    trained = float(recorded.get("env", {}).get("rewards", {}).get("scale", 1.0))
+    if not math.isclose(trained, scale):
+        raise ValueError(f"{resume_from}: its critic was trained at rewards.scale={trained} ({path}), this run uses "
+                         f"{scale}; pass --fresh-critic to start the critic anew, or --set rewards.scale={trained}")
 
 
 def train_high(
@@ -45,6 +60,8 @@ def train_high(
         raise ValueError("--fresh-critic keeps the actor of a checkpoint: give --checkpoint or --resume")
     if resume_from is not None and not os.path.isfile(resume_from):
         raise FileNotFoundError(f"checkpoint to resume not found: {resume_from}")
+    if resume_from is not None and not fresh_critic:
+        check_critic_scale(resume_from, env_cfg.rewards.scale)
     device = env_cfg.low.sim.device
     low_policy = load_low_level_policy(low_checkpoint, device=torch_device(device))
     torch.manual_seed(env_cfg.low.sim.seed)
