@@ -38,7 +38,8 @@ def add_train_high_args(p: argparse.ArgumentParser) -> None:
     add_common_train_args(p, LOG_ROOT, _SET_HELP)
     p.add_argument("--fresh-critic", action="store_true",
                    help="with --checkpoint or --resume: keep the actor, start the critic and optimiser anew (a "
-                        "critic trained on other rewards, e.g. another rewards.scale, would mislead the actor)")
+                        "critic trained on other rewards would mislead the actor; required from a checkpoint "
+                        "trained under another rewards.scale, such as the shipped one)")
     p.add_argument("--symmetry", choices=("off", "augment", "mirror-loss"), default="off",
                    help="the task's left-right symmetry (consjump.training.symmetry): mirrored samples in every "
                         "mini-batch (augment: for training from scratch; resumed from a lopsided policy it made the "
