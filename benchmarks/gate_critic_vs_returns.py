@@ -25,8 +25,7 @@ from consjump.envs.sim import quiet_warp
 from consjump.gate_cli import resolve_low_checkpoint
 from consjump.policy import load_low_level_policy
 from consjump.training.checkpoints import AtomicOnPolicyRunner
-from consjump.training.high_level import high_runner_cfg
-from consjump.training.runs import config_beside
+from consjump.training.high_level import high_runner_cfg, recorded_reward_scale
 
 quiet_warp()
 REPO = Path(__file__).resolve().parents[1]
@@ -54,8 +53,7 @@ def main() -> None:
     p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE")
     args = p.parse_args()
     cfg = gate_env_config(args.num_envs, "cpu", args.seed, args.checkpoint)
-    config_path, recorded = config_beside(args.checkpoint)
-    cfg.rewards.scale = recorded.get("env", {}).get("rewards", {}).get("scale", 1.0)
+    config_path, cfg.rewards.scale = recorded_reward_scale(args.checkpoint)
     scale_source = f"recorded in {config_path}" if config_path else "no run config beside it: 1.0 assumed"
     if any(parse_override(item)[0] == ["rewards", "scale"] for item in args.set):
         scale_source = "from --set"

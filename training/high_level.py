@@ -26,15 +26,22 @@ def high_runner_cfg() -> dict:
     return ppo_runner_cfg(init_std=0.5)
 
 
+def recorded_reward_scale(checkpoint: str | os.PathLike) -> tuple[str | None, float]:
+    """The rewards.scale a gate checkpoint was trained under, read from the config beside it, and that config's path
+    (None where there is none). 1 where none is recorded: before the field existed (session 14) PPO got the
+    rewards unscaled."""
+    path, recorded = config_beside(checkpoint)
+    return path, float(recorded.get("env", {}).get("rewards", {}).get("scale", 1.0))
+
+
 def check_critic_scale(resume_from: str, scale: float) -> None:
     """Refuse to resume a critic trained under another rewards.scale: its values are off by the ratio, and the
     advantages they give mislead the actor until the critic catches up (session 40: the shipped critic, trained at
-    scale 1, let the actor's noise grow from 0.11 to 0.6 and its success fall to 0 in 434 GPU iterations). A config
-    without the field predates it, so scale 1; a checkpoint without a config beside it cannot be checked."""
-    path, recorded = config_beside(resume_from)
+    scale 1, let the actor's noise grow from 0.11 to 0.6 and its success fall to 0 in 434 GPU iterations). A
+    checkpoint without a config beside it cannot be checked."""
+    path, trained = recorded_reward_scale(resume_from)
     if path is None:
         return
-    trained = float(recorded.get("env", {}).get("rewards", {}).get("scale", 1.0))
     if not math.isclose(trained, scale):
         raise ValueError(f"{resume_from}: its critic was trained at rewards.scale={trained} ({path}), this run uses "
                          f"{scale}; pass --fresh-critic to start the critic anew, or --set rewards.scale={trained}")
