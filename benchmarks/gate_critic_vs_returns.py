@@ -75,6 +75,9 @@ def main() -> None:
             dones.append(done.clone().float())
     values, rewards, dones = (torch.stack(x).numpy() for x in (values, rewards, dones))
     returns, complete = discounted_returns(rewards, dones, runner_cfg["algorithm"]["gamma"])
+    if complete.sum() < 2:  # no return to compare with: every episode outlasted the recording
+        raise SystemExit(f"{args.checkpoint}: {int(dones.sum())} episode ends in --steps {args.steps}, so fewer than "
+                         f"two steps have a complete return; raise --steps")
     v, g = values[complete], returns[complete]
     print(f"{args.checkpoint}: rewards.scale {cfg.rewards.scale} ({scale_source}); {complete.sum()} of "
           f"{complete.size} steps with their episode's end recorded ({int(dones.sum())} ends)")
