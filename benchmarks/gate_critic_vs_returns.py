@@ -1,10 +1,10 @@
 """How well a gate checkpoint's critic predicts its own returns: V(o) on the states of the policy's stochastic rollout
 against the Monte Carlo discounted returns that followed them, in the reward units the critic was trained on.
 
-Session 14 (TRAINING.md) found the shipped gate critic predicting ~17,000 where the returns were ~1,000: the success
+Session 14 (TRAINING.md) found session 10's gate critic predicting ~17,000 where the returns were ~1,000: the success
 end was a truncation, which rsl_rl bootstraps with gamma * V of the state before it, so every success raised its own
 target. The returns are in the reward units the checkpoint's run config records (rewards.scale; 1.0 for runs from
-before that setting, the shipped one's included); `--set rewards.scale=...` overrides it.
+before that setting, session 10's included); `--set rewards.scale=...` overrides it.
 
 usage: python benchmarks/gate_critic_vs_returns.py [CHECKPOINT] [--low LOW] [--num-envs N] [--steps T] [--seed S]
        [--set SECTION.FIELD=VALUE ...]

@@ -10,8 +10,9 @@
 #              (LOW_ENVS worlds, default 8192; KEEP /tmp/keep_low, from LOW until it has kept a checkpoint); the gate
 #              arms stay over LOW
 # Results: each arm's gpu_train_chunk.sh outputs, packed into $OUT/results_<arm>.tgz.
-# From the shipped gate policy (its critic learnt unscaled returns; `train high` refuses it) the first chunk needs
-# EXTRA="--fresh-critic"; later chunks resume each arm's own run and must not pass it again.
+# The shipped gate policy's critic matches the default rewards.scale (session 41); from an older one, whose critic
+# learnt unscaled returns (`train high` refuses it), the first chunk needs EXTRA="--fresh-critic", and later chunks
+# resume each arm's own run and must not pass it again.
 # usage: BUDGET_S=540 [EXTRA="--fresh-critic"] bash benchmarks/gpu_gate_distance_ab.sh   (run from /tmp)
 set -uo pipefail
 OUT=${OUT:?set OUT}

@@ -5,8 +5,8 @@
 #   LOW_RESUME / HIGH_RESUME  checkpoint to continue from (else the newest one kept under /tmp/keep)
 #   HIGH_LOW                  frozen low level for the high level (else the newest low-level checkpoint kept)
 #   LOW_EXTRA                 more `train low` arguments, e.g. "--runner-set algorithm.entropy_coef=0.0"
-#   HIGH_EXTRA                more `train high` arguments, e.g. "--fresh-critic" on the first chunk only (from the
-#                             shipped gate policy, whose critic learnt unscaled returns)
+#   HIGH_EXTRA                more `train high` arguments, e.g. "--fresh-critic" on the first chunk only (from a
+#                             gate policy whose critic learnt other rewards, such as session 10's)
 #   LOW_ENVS / HIGH_ENVS      worlds of each (default 4096 each)
 #   BUDGET_S                  seconds for each chunk (both start together)
 # Results: everything gpu_train_chunk.sh copies to $OUT, packed into $OUT/results_<arm>.tgz (side_by_side.sh).

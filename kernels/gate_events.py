@@ -299,7 +299,7 @@ def end_step(
     fall, a miss, and the post-passage run, which completes the task; only the length limit truncates (the critic
     bootstraps through it). The success end must not truncate: rsl_rl bootstraps a time-out with gamma * V of the
     state before it, which already counts the landing term paid on that step, so each success raised the critic's
-    target by its own value (the shipped gate critic predicted ~17,000 against Monte Carlo returns of ~1,000,
+    target by its own value (session 10's gate critic predicted ~17,000 against Monte Carlo returns of ~1,000,
     TRAINING.md, session 14). The reward PPO sees is reward_scale x the sum of the weighted terms; the terms and
     their episode sums stay in the table's units."""
     w = wp.tid()

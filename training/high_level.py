@@ -36,7 +36,7 @@ def recorded_reward_scale(checkpoint: str | os.PathLike) -> tuple[str | None, fl
 
 def check_critic_scale(resume_from: str, scale: float) -> None:
     """Refuse to resume a critic trained under another rewards.scale: its values are off by the ratio, and the
-    advantages they give mislead the actor until the critic catches up (session 40: the shipped critic, trained at
+    advantages they give mislead the actor until the critic catches up (session 40: session 10's critic, trained at
     scale 1, let the actor's noise grow from 0.11 to 0.6 and its success fall to 0 in 434 GPU iterations). A
     checkpoint without a config beside it cannot be checked."""
     path, trained = recorded_reward_scale(resume_from)
