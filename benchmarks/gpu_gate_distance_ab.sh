@@ -21,8 +21,8 @@ REPO=$(dirname "$HERE")
 HIGH=${HIGH:-$REPO/checkpoints/high/policy.pt}
 LOW=${LOW:-$REPO/checkpoints/low/policy.pt}
 STAGE=$(mktemp -d)
-WIDE=/tmp/keep_dist_start.pt
-[ -f "$WIDE" ] || python3 -m consjump.training.widen "$HIGH" "$WIDE" || exit 2
+WIDE=/tmp/keep_dist_start/widened.pt  # a folder of its own: widen writes the config beside it
+[ -f "$WIDE" ] || { mkdir -p "$(dirname "$WIDE")" && python3 -m consjump.training.widen "$HIGH" "$WIDE"; } || exit 2
 # shellcheck source=side_by_side.sh
 source "$HERE/side_by_side.sh"
 chunk_spec() {

@@ -355,8 +355,19 @@ def test_widened_checkpoint_acts_as_before_and_resumes_with_the_gate_distance(lo
     cfg = small_cfg()
     cfg.record_inner_trace = False
     run = train_high(str(low_ckpt), cfg, tiny_runner_cfg(), 1, log_root=str(tmp_path), run_name="spec")
-    wide = tmp_path / "wide.pt"
+    wide = tmp_path / "wide" / "wide.pt"
+    wide.parent.mkdir()
     assert widen.main([os.path.join(run, "model_0.pt"), str(wide)]) == 0
+    # the run's config goes beside it, with the distance on: eval reads the input size, train high the scale
+    recorded = json.loads((wide.parent / "config.json").read_text())
+    source = json.loads(open(os.path.join(run, "config.json")).read())
+    assert recorded["env"]["gate_distance_obs"] is True and source["env"]["gate_distance_obs"] is False
+    assert recorded["env"]["rewards"] == source["env"]["rewards"]
+    assert os.path.samefile(recorded["low_checkpoint"], low_ckpt)
+    assert gate_env_config(2, "cpu", 0, str(wide)).gate_distance_obs
+    with pytest.raises(ValueError, match="already holds .*config.json"):  # a second copy would share that config
+        widen.main([os.path.join(run, "model_0.pt"), str(wide.parent / "again.pt")])
+    assert sorted(os.listdir(wide.parent)) == ["config.json", "wide.pt"]
     ckpt = torch.load(wide, weights_only=True)
     assert ckpt["actor_state_dict"]["mlp.0.weight"].shape == (512, ge.policy_dim(True)) == (512, 39)
     assert ckpt["critic_state_dict"]["mlp.0.weight"].shape == (512, ge.critic_dim(True)) == (512, 42)
@@ -376,6 +387,16 @@ def test_widened_checkpoint_acts_as_before_and_resumes_with_the_gate_distance(lo
     assert not gate_env_config(2, "cpu", 0, os.path.join(run, "model_0.pt")).gate_distance_obs
     with pytest.raises(ValueError, match="'actor' observation size mismatch: checkpoint has 39"):
         widen.main([str(wide), str(tmp_path / "twice.pt")])
+
+
+def test_widened_config_makes_a_relative_low_level_path_absolute():
+    from consjump.training.widen import widened_config
+
+    shipped = {"low_checkpoint": "../low/policy.pt", "env": {"gate_distance_obs": False}}
+    out = widened_config(shipped, "/repo/checkpoints/high/training_config.json", "/repo/checkpoints/high/policy.pt")
+    assert out["low_checkpoint"] == "/repo/checkpoints/low/policy.pt"
+    assert out["env"]["gate_distance_obs"] is True and out["widened_from"] == "/repo/checkpoints/high/policy.pt"
+    assert shipped == {"low_checkpoint": "../low/policy.pt", "env": {"gate_distance_obs": False}}  # not mutated
 
 
 def test_cli_train_high_with_missing_low_checkpoint(tmp_path):

@@ -4,6 +4,10 @@ One input column is inserted at ge.GATE_DISTANCE in the actor and the critic: ze
 Adam moments), normaliser mean 0 and std 1, so the widened policy and value act exactly as before until training
 starts using the new input. Resume it with `consjump train high --checkpoint OUT --set gate_distance_obs=true`.
 
+The training config recorded beside IN goes beside OUT as config.json, with gate_distance_obs on and its
+low_checkpoint made absolute: `eval gate` then reads the input size from it, and `train high` checks the critic's
+rewards.scale. OUT needs a folder with no config of its own (a checkpoint reads the one config beside it).
+
 usage: python -m consjump.training.widen IN OUT
 """
 
@@ -11,11 +15,14 @@ from __future__ import annotations
 
 import argparse
 import copy
+import os
 
 import torch
 
+from consjump.atomic import write_json
 from consjump.kernels import gate_events as ge
 from consjump.training.checkpoints import load_checkpoint, save_checkpoint_atomic
+from consjump.training.runs import config_beside
 
 NORMALISER_FILL = {"obs_normalizer._mean": 0.0, "obs_normalizer._var": 1.0, "obs_normalizer._std": 1.0}
 
@@ -54,9 +61,30 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("out", help="where to write the widened checkpoint")
     args = p.parse_args(argv)
     ckpt = load_checkpoint(args.checkpoint, {"actor": ge.POLICY_DIM, "critic": ge.CRITIC_DIM}, map_location="cpu")
+    source, training = config_beside(args.checkpoint)
+    occupied, _ = config_beside(args.out)
+    if occupied is not None:
+        raise ValueError(f"{args.out}: its folder already holds {occupied}, which would describe the widened "
+                         f"checkpoint; write it to a folder of its own")
     save_checkpoint_atomic(widen_gate_checkpoint(ckpt), args.out)
     print(f"widened: {args.out} (actor {ge.policy_dim(True)}, critic {ge.critic_dim(True)} inputs)")
+    if source is None:
+        print(f"no training config beside {args.checkpoint}: none written, so `train high` cannot check its critic")
+        return 0
+    write_json(os.path.join(os.path.dirname(os.path.abspath(args.out)), "config.json"),
+               widened_config(training, source, args.checkpoint))
     return 0
+
+
+def widened_config(training: dict, source: str, checkpoint: str) -> dict:
+    """The training config of `checkpoint` (read from `source`) as the widened copy's: gate distance on, and the
+    low level's path absolute, since a recorded relative one is relative to the folder of `source`."""
+    out = copy.deepcopy(training)
+    out.setdefault("env", {})["gate_distance_obs"] = True
+    if out.get("low_checkpoint"):
+        out["low_checkpoint"] = os.path.abspath(os.path.join(os.path.dirname(source), out["low_checkpoint"]))
+    out["widened_from"] = os.path.abspath(checkpoint)
+    return out
 
 
 if __name__ == "__main__":
