@@ -18,8 +18,9 @@ evaluate() {  # evaluate SUITE SEED [more eval gate arguments]
 }
 pair() {  # pair SUITE SEED_A SEED_B [more eval gate arguments]: two seeds at once, one per core
   evaluate "$1" "$2" "${@:4}" & local a=$!
-  evaluate "$1" "$3" "${@:4}" & local b=$!
-  wait $a && wait $b
+  evaluate "$1" "$3" "${@:4}" & local b=$! status=0
+  wait $a || status=$?  # wait for both, so a failed seed leaves no run behind
+  wait $b && return $status
 }
 pair random 0 1 --episodes 1000 --num-envs 500
 for seeds in "0 1" "2 3" "4 5" "6 7"; do pair lateral $seeds; done
