@@ -12,7 +12,8 @@ from consjump.config import apply_overrides
 
 
 def _env_cfg(args, num_envs: int, policy_checkpoint: str | None = None):
-    """The gate env of a job; evaluating a policy, its o_H takes the gate distance if its training's did."""
+    """The gate env of a job; given the policy it evaluates or resumes, with that policy's interface as its training
+    recorded it (o_H's gate distance, the action limits and offset, the decimation), then --set on top."""
     from consjump.envs.gate_env import gate_env_config
 
     return apply_overrides(gate_env_config(num_envs, args.device, args.seed, policy_checkpoint), args.set)
@@ -56,8 +57,8 @@ def run_train_high(args) -> int:
 
     if (code := launch_ranks(args)) is not None:
         return code
-    cfg = _env_cfg(args, args.num_envs)
     resume_from = resume_checkpoint(args)
+    cfg = _env_cfg(args, args.num_envs, resume_from)  # a resumed policy's outputs keep the commands they meant
     runner_cfg = runner_cfg_from_args(high_runner_cfg(), args)
     runner_cfg["algorithm"]["symmetry_cfg"] = symmetry_cfg(args.symmetry, args.mirror_loss_coeff)
     run_dir = train_high(args.low, cfg, runner_cfg, args.max_iterations, log_root=args.log_root,

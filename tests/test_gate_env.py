@@ -340,6 +340,29 @@ def test_eval_env_takes_the_command_mapping_the_policy_was_trained_with(low_ckpt
     assert gate_env_config(3, "cpu", 7).actions.offset == (1.2, 0.0)  # no policy: the defaults
 
 
+def test_cli_train_high_resumes_with_the_command_mapping_the_checkpoint_was_trained_with(low_ckpt, tmp_path):
+    """`train high --checkpoint` keeps what the policy's outputs mean: a run of the default offset would shift every
+    command the resumed actor gives by the offsets' difference. --set still overrides the recorded mapping."""
+    cfg = small_cfg()
+    cfg.record_inner_trace = False
+    cfg.actions.offset, cfg.decimation = (1.4, 0.0), 4
+    run = train_high(str(low_ckpt), cfg, tiny_runner_cfg(), 1, log_root=str(tmp_path), run_name="m")
+
+    def resumed_env(name, *more):
+        root = tmp_path / name
+        args = _parser().parse_args(["train-high", "--low", str(low_ckpt), "--checkpoint",
+                                     os.path.join(run, "model_0.pt"), "--num-envs", "2", "--max-iterations", "1",
+                                     "--runner-set", "num_steps_per_env=4", "--log-root", str(root), *more])
+        assert args.func(args) == 0
+        (folder,) = os.listdir(root)
+        return json.load(open(root / folder / "config.json"))["env"]
+
+    recorded = resumed_env("plain")
+    assert recorded["actions"]["offset"] == [1.4, 0.0] and recorded["decimation"] == 4
+    overridden = resumed_env("set", "--set", "actions.offset=(1.3,0.0)")
+    assert overridden["actions"]["offset"] == [1.3, 0.0] and overridden["decimation"] == 4
+
+
 def test_success_needs_the_post_passage_run_to_end_without_a_fall():
     from consjump.envs.gate_env import succeeded
 
