@@ -99,17 +99,17 @@ def resolve_low_checkpoint(checkpoint: str, low: str | None) -> str:
     A relative recorded path is relative to that file's folder, so a shipped gate policy carries its frozen low
     level beside it: a gate policy is only as good as the low level it was trained over."""
     from consjump.demo import DEFAULT_LOW
-    from consjump.training.runs import config_beside
+    from consjump.training.runs import config_beside, recorded_low_checkpoint
 
     if low is not None:
         return low
     config, training = config_beside(checkpoint)
-    recorded = training.get("low_checkpoint")
-    if not recorded:
+    path = recorded_low_checkpoint(config, training)
+    if path is None:
         return str(DEFAULT_LOW)
-    path = os.path.join(os.path.dirname(config), recorded)
     if not os.path.isfile(path):
-        raise FileNotFoundError(f"{config}: low_checkpoint {recorded!r} not found at {path} (pass --low CHECKPOINT)")
+        raise FileNotFoundError(f"{config}: low_checkpoint {training['low_checkpoint']!r} not found at {path} "
+                                "(pass --low CHECKPOINT)")
     return path
 
 

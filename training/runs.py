@@ -103,6 +103,14 @@ def config_beside(checkpoint: str | os.PathLike) -> tuple[str | None, dict]:
     return None, {}
 
 
+def recorded_low_checkpoint(config: str, training: dict) -> str | None:
+    """The frozen low level a gate run's config (parsed `training`, read from the file `config`) records, as a path,
+    or None: a relative `low_checkpoint` is relative to that file's folder, so a shipped gate policy names the low
+    level it ships beside."""
+    recorded = training.get("low_checkpoint")
+    return os.path.join(os.path.dirname(config), recorded) if recorded else None
+
+
 def _models(run: str) -> list[tuple[int, str]]:
     return [(int(m.group(1)), p) for p in glob.glob(os.path.join(run, "model_*.pt"))
             if (m := re.fullmatch(r"model_(\d+)\.pt", os.path.basename(p)))]

@@ -2,11 +2,13 @@
 
 One input column is inserted at ge.GATE_DISTANCE in the actor and the critic: zero first-layer weights (and zero
 Adam moments), normaliser mean 0 and std 1, so the widened policy and value act exactly as before until training
-starts using the new input. Resume it with `consjump train high --checkpoint OUT --set gate_distance_obs=true`.
+starts using the new input. Resume it with `consjump train high --checkpoint OUT`.
 
 The training config recorded beside IN goes beside OUT as config.json, with gate_distance_obs on and its
-low_checkpoint made absolute: `eval gate` then reads the input size from it, and `train high` checks the critic's
-rewards.scale. OUT needs a folder with no config of its own (a checkpoint reads the one config beside it).
+low_checkpoint made absolute: `eval gate` and `train high` then take the input size and the command mapping from it,
+and `train high` checks the critic's rewards.scale. Where IN has no config beside it, none is written, and the
+resume needs `--set gate_distance_obs=true`. OUT needs a folder with no config of its own (a checkpoint reads the one
+config beside it).
 
 usage: python -m consjump.training.widen IN OUT
 """
@@ -22,7 +24,7 @@ import torch
 from consjump.atomic import write_json
 from consjump.kernels import gate_events as ge
 from consjump.training.checkpoints import load_checkpoint, save_checkpoint_atomic
-from consjump.training.runs import config_beside
+from consjump.training.runs import config_beside, recorded_low_checkpoint
 
 NORMALISER_FILL = {"obs_normalizer._mean": 0.0, "obs_normalizer._var": 1.0, "obs_normalizer._std": 1.0}
 
@@ -81,8 +83,8 @@ def widened_config(training: dict, source: str, checkpoint: str) -> dict:
     low level's path absolute, since a recorded relative one is relative to the folder of `source`."""
     out = copy.deepcopy(training)
     out.setdefault("env", {})["gate_distance_obs"] = True
-    if out.get("low_checkpoint"):
-        out["low_checkpoint"] = os.path.abspath(os.path.join(os.path.dirname(source), out["low_checkpoint"]))
+    if (low := recorded_low_checkpoint(source, training)) is not None:
+        out["low_checkpoint"] = os.path.abspath(low)
     out["widened_from"] = os.path.abspath(checkpoint)
     return out
 
