@@ -37,10 +37,6 @@ def add_train_high_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--low", required=True, metavar="CHECKPOINT",
                    help="frozen low level: rsl_rl model_<it>.pt or a TorchScript export")
     add_common_train_args(p, LOG_ROOT, _SET_HELP)
-    p.add_argument("--fresh-critic", action="store_true",
-                   help="with --checkpoint or --resume: keep the actor, start the critic and optimiser anew (a "
-                        "critic trained on other rewards would mislead the actor; required from a checkpoint "
-                        "trained under another rewards.scale, such as session 10's gate policy)")
     p.add_argument("--symmetry", choices=("off", "augment", "mirror-loss"), default="off",
                    help="the task's left-right symmetry (consjump.training.symmetry): mirrored samples in every "
                         "mini-batch (augment: for training from scratch; resumed from a lopsided policy it made the "

@@ -150,16 +150,28 @@ def begin_step(
 
 @wp.kernel
 def hold_command(held: wp.array2d(dtype=float), commands: wp.array2d(dtype=float),
-                 low_obs: wp.array2d(dtype=float)):
-    """Write (v_x, 0, w_z) into the low level's command and into its policy observation's command, which was
-    assembled at the end of the previous low-level step, possibly with an older command."""
+                 low_obs: wp.array2d(dtype=float), low_critic_obs: wp.array2d(dtype=float)):
+    """Write (v_x, 0, w_z) into the low level's command and into its policy and critic observations' command, which
+    were assembled at the end of the previous low-level step, possibly with an older command (the critic's first
+    columns are the policy's)."""
     w = wp.tid()
     commands[w, 0] = held[w, 0]
     commands[w, 1] = 0.0
     commands[w, 2] = held[w, 1]
-    low_obs[w, LOW_LEVEL_COMMAND] = held[w, 0]
-    low_obs[w, LOW_LEVEL_COMMAND + 1] = 0.0
-    low_obs[w, LOW_LEVEL_COMMAND + 2] = held[w, 1]
+    for i in range(3):
+        low_obs[w, LOW_LEVEL_COMMAND + i] = commands[w, i]
+        low_critic_obs[w, LOW_LEVEL_COMMAND + i] = commands[w, i]
+
+
+@wp.kernel
+def add_gate_contact_penalty(gate_contact_points: wp.array(dtype=int), non_finite: wp.array(dtype=int),
+                             weight: float, reward: wp.array(dtype=float), contact_steps: wp.array(dtype=float)):
+    """The low level's reward under the gate policy: weight (< 0) in every low-level step with robot-gate contact,
+    counted into contact_steps (per episode, for the log). A world reset for a non-finite state keeps its zero."""
+    w = wp.tid()
+    if gate_contact_points[w] > 0 and non_finite[w] == 0:
+        reward[w] += weight
+        contact_steps[w] += 1.0
 
 
 @wp.func

@@ -83,17 +83,36 @@ def test_begin_step_clips_the_command_and_measures_the_excess(rng):
     assert (energy.numpy() == 0).all()
 
 
-def test_hold_command_writes_command_and_low_level_observation(rng):
+def test_hold_command_writes_command_and_low_level_observations(rng):
     n = 4
     held = rng.normal(size=(n, 2)).astype(np.float32)
     cmd = arr(rng.normal(size=(n, 3)).astype(np.float32))
     obs = rng.normal(size=(n, 45)).astype(np.float32)
-    obs_wp = arr(obs)
-    wp.launch(ge.hold_command, n, [arr(held), cmd, obs_wp], device=DEV)
+    critic = rng.normal(size=(n, 48)).astype(np.float32)
+    obs_wp, critic_wp = arr(obs), arr(critic)
+    wp.launch(ge.hold_command, n, [arr(held), cmd, obs_wp, critic_wp], device=DEV)
     expect = np.stack([held[:, 0], np.zeros(n), held[:, 1]], 1)
     np.testing.assert_allclose(cmd.numpy(), expect)
     np.testing.assert_allclose(obs_wp.numpy()[:, 42:], expect)
     np.testing.assert_array_equal(obs_wp.numpy()[:, :42], obs[:, :42])
+    np.testing.assert_allclose(critic_wp.numpy()[:, 42:45], expect)
+    np.testing.assert_array_equal(critic_wp.numpy()[:, :42], critic[:, :42])
+    np.testing.assert_array_equal(critic_wp.numpy()[:, 45:], critic[:, 45:])  # the base velocity stays
+
+
+def test_gate_contact_penalty_charges_each_contact_step_of_a_finite_world(rng):
+    n = 6
+    contact = np.array([0, 3, 1, 0, 2, 5], np.int32)
+    non_finite = np.array([0, 0, 0, 1, 1, 0], np.int32)
+    reward = rng.normal(size=n).astype(np.float32)
+    steps = np.array([0, 2, 0, 1, 0, 7], np.float32)
+    reward_wp, steps_wp = arr(reward), arr(steps)
+    wp.launch(ge.add_gate_contact_penalty, n, [wp.array(contact, dtype=int, device=DEV),
+                                               wp.array(non_finite, dtype=int, device=DEV), -1.5, reward_wp,
+                                               steps_wp], device=DEV)
+    charged = (contact > 0) & (non_finite == 0)
+    np.testing.assert_allclose(reward_wp.numpy(), reward - 1.5 * charged, rtol=1e-6)
+    np.testing.assert_array_equal(steps_wp.numpy(), steps + charged)
 
 
 # -- events -----------------------------------------------------------------------------------------------------

@@ -1,5 +1,6 @@
 """`consjump train low`: the AMP skill policy (AMPPPO on rsl_rl's runner) on LowLevelEnv with the motion library
-as reference data and as a source of initial states. Run folder: logs/low/<YYYY-mm-dd_HH-MM-SS>_<name>/."""
+as reference data and as a source of initial states; with --under-gate, on LowUnderGateEnv, under the commands of a
+frozen gate policy in front of gates. Run folder: logs/low/<YYYY-mm-dd_HH-MM-SS>_<name>/."""
 
 from __future__ import annotations
 
@@ -12,14 +13,19 @@ import torch
 
 from consjump.config import LowLevelEnvConfig, apply_overrides
 from consjump.envs.low_level import LowLevelEnv
+from consjump.envs.low_under_gate import LowUnderGateEnv
 from consjump.motions import MotionLibrary
 from consjump.motions.synth import SYNTH_VERSION
+from consjump.policy import torch_device
 from consjump.training.amp import amp_runner_cfg
-from consjump.training.checkpoints import AtomicOnPolicyRunner
+from consjump.training.checkpoints import AtomicOnPolicyRunner, load_checkpoint
 from consjump.training.runs import (add_common_train_args, launch_ranks, learn, resume_checkpoint,
                                     runner_cfg_from_args, start_run_dir)
 
 LOG_ROOT = os.path.join("logs", "low")
+# Per low-level step with robot-gate contact under --under-gate. Our choice: about what full tracking pays a step
+# (0.8 x (1.0 + 0.5)), so a front-leg strike of ~9 steps (TRAINING.md, session 43) costs ~7 steps of running.
+GATE_CONTACT_WEIGHT = -1.0
 
 
 def low_runner_cfg(num_envs: int) -> dict:
@@ -36,16 +42,25 @@ def low_runner_cfg(num_envs: int) -> dict:
 
 def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, motions: str | None = None,
               reference_init: float = 0.5, log_root: str = LOG_ROOT, run_name: str = "",
-              resume_from: str | None = None, action_std: list[float] | None = None) -> str | None:
+              resume_from: str | None = None, action_std: list[float] | None = None,
+              under_gate: str | None = None, gate_contact_weight: float = GATE_CONTACT_WEIGHT,
+              fresh_critic: bool = False) -> str | None:
     """Train (or resume from a checkpoint into a new run folder); returns the run folder (None on ranks > 0 of a
-    multi-GPU run, which write nothing). env_cfg.sim holds this process's device and seed."""
+    multi-GPU run, which write nothing). env_cfg.sim holds this process's device and seed. under_gate: a gate
+    policy checkpoint; the low level then learns under its commands, with gate_contact_weight per contact step.
+    fresh_critic: keep the actor and discriminator of resume_from, start the critic anew (a plain low level's
+    critic under the gate, whose critic also sees o_H)."""
     if iterations <= 0:
         raise ValueError(f"--max-iterations must be positive, got {iterations}")
     if resume_from is not None and not os.path.isfile(resume_from):
         raise FileNotFoundError(f"checkpoint to resume not found: {resume_from}")
+    if fresh_critic and resume_from is None:
+        raise ValueError("--fresh-critic keeps the actor of a checkpoint: give --checkpoint or --resume")
     env_cfg.validate()
     torch.manual_seed(env_cfg.sim.seed)
-    env = LowLevelEnv(env_cfg)
+    env = LowLevelEnv(env_cfg) if under_gate is None else _under_gate_env(env_cfg, under_gate, gate_contact_weight)
+    if under_gate is not None and resume_from is not None and not fresh_critic:
+        _check_critic_sees_the_gate(resume_from, env.get_observations()["critic"].shape[-1])
     library = MotionLibrary.load(motions, device=env.device, seed=env_cfg.sim.seed)
     source = motions or f"built-in, synthesis version {SYNTH_VERSION}, seed {env_cfg.sim.seed}"
     env.set_reference_init(library.sample_frames, reference_init, seed=env_cfg.sim.seed)
@@ -54,19 +69,56 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
     runner_cfg["algorithm"]["amp_cfg"]["style_reward_coef"] = env_cfg.rewards.style_ratio
     run_dir = start_run_dir(log_root, run_name,
                             {"env": dataclasses.asdict(env_cfg), "runner": runner_cfg, "motions": source,
+                             "under_gate": None if under_gate is None else _under_gate_record(env, under_gate),
                              "motion_clips": library.names, "reference_init": reference_init,
-                             "resumed_from": resume_from, "reset_action_std": action_std,
+                             "resumed_from": resume_from, "reset_action_std": action_std, "fresh_critic": fresh_critic,
                              "max_iterations": iterations})
     runner = AtomicOnPolicyRunner(env, runner_cfg, log_dir=run_dir, device=str(env.device))
     gen = torch.Generator(device=env.device).manual_seed(env_cfg.sim.seed + 1)
     runner.alg.set_reference_sampler(functools.partial(library.sample_amp_pairs, dt=env.control_dt, generator=gen))
-    learn(runner, run_dir, iterations, resume_from, action_std)
+    learn(runner, run_dir, iterations, resume_from, action_std, fresh_critic)
     return run_dir
+
+
+def _under_gate_env(env_cfg: LowLevelEnvConfig, high_checkpoint: str, gate_contact_weight: float):
+    """LowUnderGateEnv with the gate policy's interface (offset, limits, o_H) from the config beside it."""
+    from consjump.envs.gate_env import GateEnvConfig, load_high_level_policy, restore_policy_interface
+
+    if not os.path.isfile(high_checkpoint):
+        raise FileNotFoundError(f"--under-gate: gate policy checkpoint not found: {high_checkpoint}")
+    cfg = GateEnvConfig(low=copy.deepcopy(env_cfg))
+    restore_policy_interface(cfg, high_checkpoint)
+    high = load_high_level_policy(high_checkpoint, device=torch_device(env_cfg.sim.device),
+                                  gate_distance_obs=cfg.gate_distance_obs)
+    return LowUnderGateEnv(cfg, high, gate_contact_weight)
+
+
+def _check_critic_sees_the_gate(checkpoint: str, critic_dim: int) -> None:
+    """Refuse, before a run folder is made, a checkpoint whose critic lacks o_H unless --fresh-critic says so."""
+    try:
+        load_checkpoint(checkpoint, {"critic": critic_dim})
+    except ValueError as e:
+        raise ValueError(f"{e} Under --under-gate the critic also sees the gate task's o_H: take a plain low level "
+                         f"with --fresh-critic.") from e
+
+
+def _under_gate_record(env: LowUnderGateEnv, high_checkpoint: str) -> dict:
+    """What the run config keeps of the gate task (its low-level part is the run's "env")."""
+    gate_task = {k: v for k, v in dataclasses.asdict(env.cfg).items() if k != "low"}
+    return {"gate_policy": os.path.abspath(high_checkpoint), "gate_contact_weight": env.gate_contact_weight,
+            "gate_env": gate_task}
 
 
 def add_train_low_args(p) -> None:
     p.add_argument("--motions", default=None, help="motion folder/file (default: the built-in library)")
-    p.add_argument("--reference-init", type=float, default=0.5, help="share of episodes started from motion frames")
+    p.add_argument("--reference-init", type=float, default=None,
+                   help="share of episodes started from motion frames (default 0.5; 0 with --under-gate, whose "
+                        "gate policy learned from standing starts)")
+    p.add_argument("--under-gate", default=None, metavar="GATE_CHECKPOINT",
+                   help="fine-tune under this frozen gate policy's commands, in front of gates (give the low level "
+                        "to fine-tune with --checkpoint)")
+    p.add_argument("--gate-contact-weight", type=float, default=GATE_CONTACT_WEIGHT,
+                   help=f"with --under-gate: reward per step in contact with the gate (default {GATE_CONTACT_WEIGHT})")
     add_common_train_args(p, LOG_ROOT, "env config override, e.g. rewards.task_ratio=0.8")
 
 
@@ -78,9 +130,13 @@ def run_train_low(args) -> int:
     apply_overrides(cfg, args.set)
     resume_from = resume_checkpoint(args)
     runner_cfg = runner_cfg_from_args(low_runner_cfg(cfg.sim.num_envs), args)
-    run_dir = train_low(cfg, runner_cfg, args.max_iterations, motions=args.motions,
-                        reference_init=args.reference_init, log_root=args.log_root, run_name=args.run_name,
-                        resume_from=resume_from, action_std=args.reset_action_std)
+    reference_init = args.reference_init
+    if reference_init is None:
+        reference_init = 0.5 if args.under_gate is None else 0.0
+    run_dir = train_low(cfg, runner_cfg, args.max_iterations, motions=args.motions, reference_init=reference_init,
+                        log_root=args.log_root, run_name=args.run_name, resume_from=resume_from,
+                        action_std=args.reset_action_std, under_gate=args.under_gate,
+                        gate_contact_weight=args.gate_contact_weight, fresh_critic=args.fresh_critic)
     if run_dir is not None:
         print(f"run folder: {run_dir}")
     return 0

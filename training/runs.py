@@ -175,14 +175,18 @@ def learn(runner, run_dir: str | None, iterations: int, resume_from: str | None,
     """runner.learn with resume (the loaded iteration is not repeated) and a checkpoint on Ctrl-C or SIGTERM into
     run_dir (rank 0's; None on the other ranks, which stop without saving). Every rank loads resume_from, so all
     start alike; action_std, if given, then replaces the policy's action noise (set_action_std); fresh_critic keeps
-    only the actor of resume_from (FRESH_CRITIC_LOAD), for a critic trained on other rewards."""
+    only the actor of resume_from (FRESH_CRITIC_LOAD, and an AMP runner's discriminator), for a critic trained on
+    other rewards or inputs."""
     if str(runner.device).startswith("cuda"):
         # TF32 matmuls: the PPO and discriminator updates are most of an iteration's time on the GPU, and RL
         # gradients do not need full FP32 mantissas (Isaac Lab's trainers leave this to the user; we choose it).
         torch.backends.cuda.matmul.allow_tf32 = True
     if resume_from is not None:
         # a GPU checkpoint resumes on CPU and back
-        runner.load(resume_from, FRESH_CRITIC_LOAD if fresh_critic else None, map_location=str(runner.device))
+        load_cfg = None
+        if fresh_critic:  # an AMP runner keeps its discriminator: the style it rates is the actor's
+            load_cfg = {**FRESH_CRITIC_LOAD, "amp": True} if hasattr(runner.alg, "discriminator") else FRESH_CRITIC_LOAD
+        runner.load(resume_from, load_cfg, map_location=str(runner.device))
         runner.current_learning_iteration += 1
     if action_std is not None:
         set_action_std(runner, action_std)
@@ -219,6 +223,11 @@ def add_common_train_args(p, log_root: str, set_help: str) -> None:
     p.add_argument("--min-action-std", type=float, default=None, metavar="STD",
                    help="floor of the policy's action noise std while training (the learned std below it is clamped "
                         "up to it), so PPO cannot collapse exploration; evaluation uses the mean and is unaffected")
+    p.add_argument("--fresh-critic", action="store_true",
+                   help="with --checkpoint or --resume: keep the actor (and an AMP run's discriminator), start the "
+                        "critic and optimiser anew; a critic trained on other rewards or inputs would mislead the "
+                        "actor (needed from a gate policy trained under another rewards.scale, such as session "
+                        "10's, and to take a plain low level under --under-gate)")
     p.add_argument("--runner-set", action="append", default=[], metavar="KEY.SUB=VALUE",
                    help="rsl_rl runner config override, e.g. algorithm.learning_rate=5e-4")
 

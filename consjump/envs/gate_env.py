@@ -161,7 +161,9 @@ class GateEnv:
     reward_names = ge.REWARD_NAMES
     stat_names = STAT_NAMES
 
-    def __init__(self, cfg: GateEnvConfig, low_policy: LowLevelPolicy):
+    def __init__(self, cfg: GateEnvConfig, low_policy: LowLevelPolicy | None):
+        """low_policy: the frozen low-level actor that step() runs; None where the caller steps the low level
+        itself through the step's pieces (consjump.envs.low_under_gate)."""
         cfg = copy.deepcopy(cfg)
         cfg.force_low_level_settings()
         cfg.validate()
@@ -178,9 +180,11 @@ class GateEnv:
         with wp.ScopedDevice(self.wp_device):
             self._alloc()
         self._views()
-        self._check_low_policy()
+        if low_policy is not None:
+            self._check_low_policy()
         self._shift_armed = False
         self.inner_trace: dict[str, torch.Tensor] = {}
+        self._inner_snapshots: list[dict[str, torch.Tensor]] = []
         self.on_inner_step: Callable[[GateEnv, int], None] | None = None
         """Called after every low-level step with (env, k): recorders read the simulator state at 50 Hz."""
         self.gate_source: GateSource | None = None
@@ -190,7 +194,7 @@ class GateEnv:
             self.done.fill_(1.0)
             self._reset_done(sample=True)
             self.done.zero_()
-            self._observe()
+            self.observe()
 
     def _alloc(self) -> None:
         n, f32 = self.num_envs, dict(dtype=float)
@@ -266,7 +270,8 @@ class GateEnv:
             self.done, self.sim.state_0.joint_q, math.nan, self.ep, self.ep_final, self.episode_sums,
             self.episode_sums_final, self.episode_length, self.last_actions, self.prev_pos, self.shift_pending])
 
-    def _observe(self) -> None:
+    def observe(self) -> None:
+        """o_H and the critic's observation of the current state (end_step calls it; so may a caller in between)."""
         s = self.sim
         gate = s.gate if self.gate_source is None else self.gate_source.observed_gate(self)
         wp.launch(ge.high_level_observations, self.num_envs, [
@@ -289,7 +294,7 @@ class GateEnv:
             self.done.fill_(1.0)
             self._reset_done(sample=False)
             self.done.zero_()
-            self._observe()
+            self.observe()
         self._shift_armed = False
         return self.get_observations()
 
@@ -317,48 +322,78 @@ class GateEnv:
         return self.obs.clone()
 
     def step(self, actions: torch.Tensor):
+        if self.low_policy is None:
+            raise RuntimeError("this GateEnv has no low-level policy: its owner steps the low level (begin_step, "
+                               "hold_command, low.step, after_low_step, end_step)")
+        with wp.ScopedDevice(self.wp_device):
+            self.begin_step(actions)
+            for k in range(self.cfg.decimation):
+                self.hold_command()
+                with torch.no_grad():
+                    low_actions = self.low_policy(self.low.obs["policy"])
+                self.low.step(low_actions)
+                self.after_low_step(k)
+            any_done = self.end_step()
+        return self.get_observations(), self.reward_t.clone(), self.done_t.clone(), self.step_extras(any_done)
+
+    # -- the step in pieces: step() runs them with the frozen low level; LowUnderGateEnv with a learning one ------
+    def begin_step(self, actions: torch.Tensor) -> None:
+        """Take a_H (N, 2): clip it to the command that the next `decimation` low-level steps hold."""
         if actions.shape != (self.num_envs, self.num_actions):
             raise ValueError(f"actions must have shape ({self.num_envs}, {self.num_actions}), got "
                              f"{tuple(actions.shape)}")
         self.actions_t.copy_(actions)
-        a, e, s, n = self.cfg.actions, self.cfg.episode, self.sim, self.num_envs
-        inner = []
+        self._inner_snapshots = []
+        a = self.cfg.actions
+        wp.launch(ge.begin_step, self.num_envs, [
+            self.actions, wp.vec2(*a.offset), wp.vec2(a.v_x[0], a.w_z[0]), wp.vec2(a.v_x[1], a.w_z[1]), self.held,
+            self.limit_excess, self.energy], device=self.wp_device)
+
+    def hold_command(self) -> None:
+        """Put the held command into the low level's command and its observations (a low-level reset, e.g. after a
+        fall, samples its own)."""
+        wp.launch(ge.hold_command, self.num_envs, [self.held, self.low.commands, self.low.policy_obs,
+                                                   self.low.critic_obs], device=self.wp_device)
+
+    def after_low_step(self, k: int) -> None:
+        """Events of low-level step k of this high-level step (passage, contacts, energy, flight, falls)."""
+        s, e = self.sim, self.cfg.episode
+        wp.launch(ge.inner_step_events, self.num_envs, [
+            s.state_0.joint_q, s.state_0.joint_qd, s.torques, self.low.terminated, s.gate_contact_points,
+            s.all_feet_air, s.foot_pos_world, aliengo.FOOT_RADIUS, s.gate, self.low_dt, e.post_passage_s,
+            int(e.end_on_miss), self.prev_pos, self.energy, self.ep], device=self.wp_device)
+        if self.gate_source is not None:
+            self.gate_source.inner_step(self)
+        if self.cfg.record_inner_trace:
+            self._inner_snapshots.append(self._snapshot())
+        if self.on_inner_step is not None:
+            self.on_inner_step(self, k)
+
+    def end_step(self) -> bool:
+        """Rewards and episode ends of the high-level step; new gates and robots where episodes ended; o_H. Returns
+        whether any episode ended."""
+        s = self.sim
         with wp.ScopedDevice(self.wp_device):
-            wp.launch(ge.begin_step, n, [self.actions, wp.vec2(*a.offset), wp.vec2(a.v_x[0], a.w_z[0]),
-                                         wp.vec2(a.v_x[1], a.w_z[1]),
-                                         self.held, self.limit_excess, self.energy])
-            for k in range(self.cfg.decimation):
-                wp.launch(ge.hold_command, n, [self.held, self.low.commands, self.low.policy_obs])
-                with torch.no_grad():
-                    low_actions = self.low_policy(self.low.obs["policy"])
-                self.low.step(low_actions)
-                wp.launch(ge.inner_step_events, n, [
-                    s.state_0.joint_q, s.state_0.joint_qd, s.torques, self.low.terminated, s.gate_contact_points,
-                    s.all_feet_air, s.foot_pos_world, aliengo.FOOT_RADIUS, s.gate, self.low_dt, e.post_passage_s,
-                    int(e.end_on_miss), self.prev_pos, self.energy, self.ep])
-                if self.gate_source is not None:
-                    self.gate_source.inner_step(self)
-                if self.cfg.record_inner_trace:
-                    inner.append(self._snapshot())
-                if self.on_inner_step is not None:
-                    self.on_inner_step(self, k)
-            wp.launch(ge.end_step, n, [
+            wp.launch(ge.end_step, self.num_envs, [
                 s.state_0.joint_q, s.state_0.joint_qd, s.gate, self.actions, self.energy, self.limit_excess,
                 self.reward_weights, self.cfg.rewards.scale, self.max_episode_length, self.episode_length, self.ep,
                 self.last_actions, self.terms, self.reward, self.episode_sums, self.terminated, self.truncated,
                 self.done])
             if self._shift_armed:
                 self._shift_gates()
-            done = self.done_t.bool()
-            any_done = bool(done.any())
+            any_done = bool(self.done_t.any())
             if any_done:
                 self._reset_done(sample=True)
-            self._observe()
-        if inner:
-            self.inner_trace = {k: torch.stack([snap[k] for snap in inner]) for k in inner[0]}
-        extras = {"time_outs": self.truncated_t.clone(), "stats": self.ep_final_t[:, : ge.NUM_STATS].clone(),
-                  "log": self._episode_log(done) if any_done else {}}
-        return self.get_observations(), self.reward_t.clone(), self.done_t.clone(), extras
+            self.observe()
+        if self._inner_snapshots:
+            snaps = self._inner_snapshots
+            self.inner_trace = {k: torch.stack([snap[k] for snap in snaps]) for k in snaps[0]}
+        return any_done
+
+    def step_extras(self, any_done: bool) -> dict:
+        """rsl_rl's extras of the last high-level step: time-outs, episode statistics and the episode log."""
+        return {"time_outs": self.truncated_t.clone(), "stats": self.ep_final_t[:, : ge.NUM_STATS].clone(),
+                "log": self._episode_log(self.done_t.bool()) if any_done else {}}
 
     def _episode_log(self, done: torch.Tensor) -> dict[str, torch.Tensor]:
         """Values of the episodes that ended this step (one entry per episode, so rsl_rl's mean over the

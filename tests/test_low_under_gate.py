@@ -1,0 +1,135 @@
+"""LowUnderGateEnv on CPU (2 worlds, untrained policies): the frozen gate policy acts once per `decimation`
+low-level steps and the learner observes and tracks the held command; the critic sees o_H; a gate episode's end is a
+time-out for the low level; and `train low --under-gate` end to end (fresh critic, resume, bad input)."""
+
+import glob
+import json
+import os
+
+import numpy as np
+import pytest
+import torch
+from fakes import one_torch_thread  # noqa: F401 (autouse fixture)
+from test_gate_env import rsl_rl_actor, small_cfg
+
+from consjump.cli import main
+from consjump.envs.low_under_gate import LowUnderGateEnv
+from consjump.kernels import gate_events as ge
+from consjump.kernels import observations
+from consjump.policy import untrained_low_level_policy
+
+
+class SpyGatePolicy:
+    """A gate policy whose k-th call returns fixed, distinct raw actions, some beyond the limits."""
+
+    def __init__(self, num_envs):
+        self.calls = 0
+        self.num_envs = num_envs
+        self.last = None
+
+    def __call__(self, obs):
+        assert obs.shape == (self.num_envs, ge.POLICY_DIM)
+        k = self.calls
+        self.calls += 1
+        self.last = torch.tensor([[0.3 * k - 1.0, 0.4 - 0.3 * k], [1.5 - 0.2 * k, -0.5]])[: self.num_envs]
+        return self.last.clone()
+
+
+def held_command(cfg, raw):
+    """SPEC's mapping in numpy: raw action + offset, clipped to the command ranges; (v_x, 0, w_z)."""
+    a = cfg.actions
+    v = np.clip(raw[:, 0] + a.offset[0], *a.v_x)
+    w = np.clip(raw[:, 1] + a.offset[1], *a.w_z)
+    return np.stack([v, np.zeros_like(v), w], 1)
+
+
+def test_the_gate_policy_acts_every_decimation_steps_and_the_learner_sees_the_held_command():
+    cfg = small_cfg()
+    cfg.record_inner_trace = False
+    spy = SpyGatePolicy(2)
+    env = LowUnderGateEnv(cfg, spy, -1.0)
+    learner = untrained_low_level_policy(seed=1)
+    obs = env.get_observations()
+    c = observations.COMMAND
+    assert spy.calls == 1
+    for t in range(12):
+        expect = held_command(env.cfg, spy.last.numpy())
+        np.testing.assert_allclose(obs["policy"][:, c:c + 3].numpy(), expect, atol=1e-6)
+        np.testing.assert_allclose(obs["critic"][:, c:c + 3].numpy(), expect, atol=1e-6)
+        np.testing.assert_allclose(env.low.commands_t.numpy(), expect, atol=1e-6)
+        # the critic: the low level's 48 inputs, then o_H of the same state
+        assert obs["critic"].shape == (2, observations.CRITIC_DIM + ge.POLICY_DIM)
+        np.testing.assert_allclose(obs["critic"][:, observations.CRITIC_DIM:].numpy(),
+                                   env.gate.obs["policy"].numpy())
+        obs, reward, done, extras = env.step(0.3 * learner(obs["policy"]))
+        assert spy.calls == 1 + (t + 1) // cfg.decimation
+        assert reward.shape == done.shape == extras["time_outs"].shape == (2,)
+        assert extras["amp_terminal"].shape == (2, obs["amp"].shape[-1])
+
+
+def test_a_gate_episode_end_is_a_time_out_for_the_low_level():
+    """A 0.3 s gate episode is 3 high-level steps: standing still (zero actions, zero commands), both worlds time
+    out at the 15th low-level step and at no other; the log then has their gate statistics and reward sums."""
+    cfg = small_cfg()
+    cfg.record_inner_trace = False
+    cfg.episode.episode_length_s = 0.3
+    cfg.actions.offset = (0.0, 0.0)
+    env = LowUnderGateEnv(cfg, lambda obs: torch.zeros(obs.shape[0], 2), -1.0)
+    for t in range(20):
+        _, _, done, extras = env.step(torch.zeros(2, 12))
+        ends = t == 14
+        np.testing.assert_array_equal(done.numpy(), [float(ends)] * 2)
+        np.testing.assert_array_equal(extras["time_outs"].numpy(), [float(ends)] * 2)
+        if ends:
+            log = extras["log"]
+            np.testing.assert_array_equal(log["/gate/timeout"].numpy(), [1.0, 1.0])
+            np.testing.assert_array_equal(log["/gate/contact_steps"].numpy(), [0.0, 0.0])
+            assert log["/reward/track_lin_vel_xy"].shape == (2,)
+        else:
+            assert extras["log"] == {}
+
+
+def test_a_positive_gate_contact_weight_is_refused():
+    with pytest.raises(ValueError, match="gate_contact_weight is a penalty"):
+        LowUnderGateEnv(small_cfg(), SpyGatePolicy(2), 0.5)
+
+
+def test_cli_train_low_under_gate_fine_tunes_a_plain_low_level(tmp_path):
+    root = str(tmp_path / "logs")
+    quick = ["--num-envs", "2", "--log-root", root, "--runner-set", "num_steps_per_env=8", "--runner-set",
+             "algorithm.num_mini_batches=1", "--runner-set", "algorithm.num_learning_epochs=1"]
+    assert main(["train", "low", "--max-iterations", "1", "--run-name", "plain", *quick]) == 0
+    (plain_run,) = glob.glob(os.path.join(root, "*_plain"))
+    plain = os.path.join(plain_run, "model_0.pt")
+    gate = tmp_path / "gate_policy.pt"
+    torch.save({"actor_state_dict": rsl_rl_actor(ge.POLICY_DIM, ge.NUM_ACTIONS).state_dict(), "iter": 0}, gate)
+    under = ["train", "low", "--under-gate", str(gate), "--max-iterations", "1", *quick]
+
+    # the plain critic does not see the gate: refused, with the way out, and no run folder left behind
+    assert main([*under, "--checkpoint", plain, "--run-name", "refused"]) == 2
+    assert glob.glob(os.path.join(root, "*_refused")) == []
+
+    assert main([*under, "--checkpoint", plain, "--fresh-critic", "--run-name", "tuned",
+                 "--gate-contact-weight", "-2"]) == 0
+    (run,) = glob.glob(os.path.join(root, "*_tuned"))
+    config = json.load(open(os.path.join(run, "config.json")))
+    assert config["under_gate"]["gate_policy"] == str(gate) and config["under_gate"]["gate_contact_weight"] == -2.0
+    assert config["fresh_critic"] and config["env"]["sim"]["num_envs"] == 2
+    assert config["under_gate"]["gate_env"]["decimation"] == 5
+    before = torch.load(plain, weights_only=True)
+    after = torch.load(os.path.join(run, "model_1.pt"), weights_only=True)
+    assert after["critic_state_dict"]["mlp.0.weight"].shape[1] == observations.CRITIC_DIM + ge.POLICY_DIM
+    # the actor and the discriminator went on from the plain checkpoint (one Adam step moves a weight ~1e-3)
+    for part in ("actor_state_dict", "amp_discriminator_state_dict"):
+        moved = max((after[part][k] - before[part][k]).abs().max() for k in before[part] if k.endswith("weight"))
+        assert moved < 5e-3, (part, moved)
+
+    # the fine-tuned checkpoint resumes under the gate without --fresh-critic
+    assert main([*under, "--checkpoint", os.path.join(run, "model_1.pt"), "--run-name", "again"]) == 0
+    (again,) = glob.glob(os.path.join(root, "*_again"))
+    assert torch.load(os.path.join(again, "model_2.pt"), weights_only=True)["iter"] == 2
+
+
+def test_cli_train_low_under_a_missing_gate_policy(tmp_path, capsys):
+    assert main(["train", "low", "--under-gate", str(tmp_path / "nope.pt"), "--log-root", str(tmp_path)]) == 2
+    assert "nope.pt" in capsys.readouterr().err
