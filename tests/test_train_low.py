@@ -40,11 +40,16 @@ def test_run_folder_has_checkpoints_config_and_events(first_run):
     assert os.path.getsize(os.path.join(run, "model_1.pt")) < 10 * 2**20
 
 
-def test_resume_restores_state_and_continues(first_run):
+def test_resume_restores_state_and_continues(first_run, capsys):
     root, run = first_run
     before = torch.load(os.path.join(run, "model_1.pt"), weights_only=True)
-    assert main(["train", "low", "--num-envs", "8", "--max-iterations", "1", "--log-root", root, "--resume",
+    capsys.readouterr()
+    assert main(["train", "low", "--num-envs", "4", "--max-iterations", "1", "--log-root", root, "--resume",
                  "--load-run", os.path.basename(run), "--run-name", "b", "--runner-set", "save_interval=1"]) == 0
+    # run a's --set is not repeated: the resume says which recorded setting it trains under no longer
+    err = capsys.readouterr().err
+    assert "was trained under other settings" in err and "rewards.style_ratio: 0.3 -> 0.2" in err
+    assert "num_envs" not in err  # per-process settings (8 worlds then, 4 now) may change freely
     (resumed,) = glob.glob(os.path.join(root, "*_b"))
     cfg = json.load(open(os.path.join(resumed, "config.json")))
     assert cfg["resumed_from"].endswith("model_1.pt")

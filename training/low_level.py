@@ -8,6 +8,7 @@ import copy
 import dataclasses
 import functools
 import os
+import sys
 
 import torch
 
@@ -20,7 +21,7 @@ from consjump.policy import torch_device
 from consjump.training.amp import amp_runner_cfg
 from consjump.training.checkpoints import AtomicOnPolicyRunner, load_checkpoint
 from consjump.training.runs import (add_common_train_args, launch_ranks, learn, resume_checkpoint,
-                                    runner_cfg_from_args, start_run_dir)
+                                    runner_cfg_from_args, settings_changed_since, start_run_dir)
 
 LOG_ROOT = os.path.join("logs", "low")
 # Per low-level step with robot-gate contact under --under-gate. Our choice: about what full tracking pays a step
@@ -57,6 +58,9 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
     if fresh_critic and resume_from is None:
         raise ValueError("--fresh-critic keeps the actor of a checkpoint: give --checkpoint or --resume")
     env_cfg.validate()
+    if resume_from is not None and (changed := settings_changed_since(resume_from, dataclasses.asdict(env_cfg))):
+        print(f"train low: {resume_from} was trained under other settings; this run uses (--set keeps the "
+              f"recorded ones):\n  " + "\n  ".join(changed), file=sys.stderr)
     torch.manual_seed(env_cfg.sim.seed)
     env = LowLevelEnv(env_cfg) if under_gate is None else _under_gate_env(env_cfg, under_gate, gate_contact_weight)
     if under_gate is not None and resume_from is not None and not fresh_critic:

@@ -103,6 +103,33 @@ def config_beside(checkpoint: str | os.PathLike) -> tuple[str | None, dict]:
     return None, {}
 
 
+# Settings that may differ between a run and the one it resumes without changing what is learnt.
+_PER_PROCESS_SETTINGS = ("sim.num_envs", "sim.device", "sim.seed")
+
+
+def settings_changed_since(checkpoint: str | os.PathLike, env_config: dict) -> list[str]:
+    """The env settings (dotted names) where env_config, a run's asdict'ed env config, differs from the one the
+    config beside `checkpoint` recorded, as "name: recorded -> now"; [] where none is recorded. A resume trains
+    under the command line's settings (legged_gym's convention), so a resume without the --set of the run it
+    continues would silently train the policy on other rewards."""
+    _, recorded = config_beside(checkpoint)
+    if "env" not in recorded:
+        return []
+    before, now = _flatten(recorded["env"]), _flatten(json.loads(json.dumps(env_config)))
+    return [f"{name}: {before.get(name)} -> {now.get(name)}" for name in sorted(set(before) | set(now))
+            if name not in _PER_PROCESS_SETTINGS and before.get(name) != now.get(name)]
+
+
+def _flatten(tree: dict, prefix: str = "") -> dict:
+    out = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            out.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
 def recorded_low_checkpoint(config: str, training: dict) -> str | None:
     """The frozen low level a gate run's config (parsed `training`, read from the file `config`) records, as a path,
     or None: a relative `low_checkpoint` is relative to that file's folder, so a shipped gate policy names the low
