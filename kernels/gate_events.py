@@ -174,6 +174,22 @@ def add_gate_contact_penalty(gate_contact_points: wp.array(dtype=int), non_finit
         contact_steps[w] += 1.0
 
 
+@wp.kernel
+def merge_gate_episode_ends(gate_done: wp.array(dtype=float), gate_ep_final: wp.array2d(dtype=float),
+                            low_terminated: wp.array(dtype=float), done: wp.array(dtype=float),
+                            time_out: wp.array(dtype=float)):
+    """The low level's episode ends under the gate policy, at the end of a high-level step: done and time_out hold
+    its own (a fall terminates); an ended gate episode ends it too. One that reached the time limit is a failure of
+    the low level as well, a termination (it stayed at the frame or came too slowly; bootstrapped, it taught the low
+    level to stay against the frame, TRAINING.md session 43); passage with run-out and a miss end it as a time-out,
+    unless the robot fell in this very step."""
+    w = wp.tid()
+    if gate_done[w] != 0.0:
+        done[w] = 1.0
+        if low_terminated[w] == 0.0 and gate_ep_final[w, TIMEOUT] == 0.0:
+            time_out[w] = 1.0
+
+
 @wp.func
 def box_distance(p: wp.vec3, c: wp.vec3, h: wp.vec3) -> float:
     """Signed distance of point p to an axis-aligned box (centre c, half extents h); negative inside."""

@@ -115,6 +115,23 @@ def test_gate_contact_penalty_charges_each_contact_step_of_a_finite_world(rng):
     np.testing.assert_array_equal(steps_wp.numpy(), steps + charged)
 
 
+def test_gate_episode_ends_merge_into_the_low_levels_as_the_gate_outcome_says():
+    """Worlds: no gate end; a passage with run-out; a miss; a time limit; a passage in the step the robot fell; a gate
+    end after an earlier fall in the step; a low-level fall alone. numpy reference below."""
+    gate_done = np.array([0, 1, 1, 1, 1, 1, 0], np.float32)
+    timeout = np.array([0, 0, 0, 1, 0, 0, 0], np.float32)
+    fell_now = np.array([0, 0, 0, 0, 1, 0, 1], np.float32)
+    low_done, low_time_out = fell_now.copy(), np.zeros(7, np.float32)
+    ep_final = np.zeros((7, ge.NUM_EP), np.float32)
+    ep_final[:, ge.TIMEOUT] = timeout
+    done, time_out = arr(low_done), arr(low_time_out)
+    wp.launch(ge.merge_gate_episode_ends, 7, [arr(gate_done), arr(ep_final), arr(fell_now), done, time_out],
+              device=DEV)
+    np.testing.assert_array_equal(done.numpy(), np.maximum(low_done, gate_done))
+    np.testing.assert_array_equal(time_out.numpy(), gate_done * (1 - fell_now) * (1 - timeout))
+    np.testing.assert_array_equal(time_out.numpy(), [0, 1, 1, 0, 0, 1, 0])
+
+
 # -- events -----------------------------------------------------------------------------------------------------
 class Events:
     """Drive inner_step_events with staged base positions, contacts, feet-air flags and falls."""

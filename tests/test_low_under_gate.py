@@ -67,9 +67,10 @@ def test_the_gate_policy_acts_every_decimation_steps_and_the_learner_sees_the_he
         assert extras["amp_terminal"].shape == (2, obs["amp"].shape[-1])
 
 
-def test_a_gate_episode_end_is_a_time_out_for_the_low_level():
-    """A 0.3 s gate episode is 3 high-level steps: standing still (zero actions, zero commands), both worlds time
-    out at the 15th low-level step and at no other; the log then has their gate statistics and reward sums."""
+def test_a_gate_episode_at_its_time_limit_ends_the_low_levels_as_a_failure():
+    """A 0.3 s gate episode is 3 high-level steps: standing still (zero actions, zero commands), both worlds reach the
+    time limit at the 15th low-level step and at no other, which terminates the low level's episode (no time-out);
+    the log then has their gate statistics and reward sums."""
     cfg = small_cfg()
     cfg.record_inner_trace = False
     cfg.episode.episode_length_s = 0.3
@@ -79,7 +80,7 @@ def test_a_gate_episode_end_is_a_time_out_for_the_low_level():
         _, _, done, extras = env.step(torch.zeros(2, 12))
         ends = t == 14
         np.testing.assert_array_equal(done.numpy(), [float(ends)] * 2)
-        np.testing.assert_array_equal(extras["time_outs"].numpy(), [float(ends)] * 2)
+        np.testing.assert_array_equal(extras["time_outs"].numpy(), [0.0, 0.0])
         if ends:
             log = extras["log"]
             np.testing.assert_array_equal(log["/gate/timeout"].numpy(), [1.0, 1.0])

@@ -8,8 +8,9 @@ The VecEnv contract is LowLevelEnv's (observation groups policy, critic, amp; ex
 so AMP training runs on it unchanged, except that the critic also sees o_H, refreshed every step: without the gate
 it could not foresee the contact penalty (with the low level's 48 inputs alone, the first iteration's value loss was
 ~1,500, against ~5 for the same checkpoint without gates). A plain low-level checkpoint therefore resumes here with
---fresh-critic. An ended gate episode (passage and run-out, miss, time limit, or the end of the step in which the
-robot fell) is a time-out for the low level unless the robot fell in that very step."""
+--fresh-critic. A fall ends the low level's episode (termination), and so does a gate episode that reached its time
+limit; the other gate episode ends (passage and run-out, miss, the end of the step in which the robot fell) are
+time-outs for it, unless the robot fell in that very step."""
 
 from __future__ import annotations
 
@@ -43,6 +44,9 @@ class LowUnderGateEnv:
         self.gate_contact_weight = float(gate_contact_weight)
         self.contact_steps = wp.zeros(self.num_envs, dtype=float, device=self.gate.wp_device)
         self.contact_steps_t = wp.to_torch(self.contact_steps)
+        self.done = wp.zeros(self.num_envs, dtype=float, device=self.gate.wp_device)
+        self.time_out = wp.zeros(self.num_envs, dtype=float, device=self.gate.wp_device)
+        self.done_t, self.time_out_t = wp.to_torch(self.done), wp.to_torch(self.time_out)
         self._inner = 0
         self._next_command()
 
@@ -69,27 +73,27 @@ class LowUnderGateEnv:
         self.gate.hold_command()
 
     def step(self, actions: torch.Tensor):
-        _, _, low_done, extras = self.low.step(actions)
-        terminated = self.low.terminated_t > 0  # the low level's own falls, reset inside its step
+        _, _, _, extras = self.low.step(actions)
+        wp.copy(self.done, self.low.done)  # the low level's own ends; a gate reset below clears low.done
+        wp.copy(self.time_out, self.low.truncated)
         self.gate.after_low_step(self._inner)
         wp.launch(ge.add_gate_contact_penalty, self.num_envs, [
             self.gate.sim.gate_contact_points, self.low.non_finite, self.gate_contact_weight, self.low.reward,
             self.contact_steps], device=self.gate.wp_device)
-        reward = self.low.reward_t.clone()
-        done, time_outs, log = low_done > 0, extras["time_outs"] > 0, {}
+        reward, log = self.low.reward_t.clone(), {}
         self._inner += 1
         if self._inner == self.cfg.decimation:
             self._inner = 0
-            gate_done = self.gate.done_t.clone().bool() if self.gate.end_step() else None
-            if gate_done is not None:
-                time_outs |= gate_done & ~terminated
-                done |= gate_done
-                log = self._episode_log(gate_done)
+            if self.gate.end_step():
+                wp.launch(ge.merge_gate_episode_ends, self.num_envs, [
+                    self.gate.done, self.gate.ep_final, self.low.terminated, self.done, self.time_out],
+                    device=self.gate.wp_device)
+                log = self._episode_log(self.gate.done_t.bool())
             self._next_command()
         else:
             self.gate.hold_command()  # a fall's reset gave that world a random command
-        extras = {"time_outs": time_outs.float(), "amp_terminal": extras["amp_terminal"], "log": log}
-        return self.get_observations(), reward, done.float(), extras
+        extras = {"time_outs": self.time_out_t.clone(), "amp_terminal": extras["amp_terminal"], "log": log}
+        return self.get_observations(), reward, self.done_t.clone(), extras
 
     def _episode_log(self, ended: torch.Tensor) -> dict[str, torch.Tensor]:
         """One entry per gate episode that ended: its gate statistics (success, falls, collisions, ...), its steps
