@@ -13,6 +13,7 @@ import sys
 import torch
 
 from consjump.config import LowLevelEnvConfig, apply_overrides
+from consjump.envs.gate_env import GateEnvConfig, load_high_level_policy, restore_policy_interface
 from consjump.envs.low_level import LowLevelEnv
 from consjump.envs.low_under_gate import LowUnderGateEnv
 from consjump.motions import MotionLibrary
@@ -86,8 +87,6 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
 
 def _under_gate_env(env_cfg: LowLevelEnvConfig, high_checkpoint: str, gate_contact_weight: float):
     """LowUnderGateEnv with the gate policy's interface (offset, limits, o_H) from the config beside it."""
-    from consjump.envs.gate_env import GateEnvConfig, load_high_level_policy, restore_policy_interface
-
     if not os.path.isfile(high_checkpoint):
         raise FileNotFoundError(f"--under-gate: gate policy checkpoint not found: {high_checkpoint}")
     cfg = GateEnvConfig(low=copy.deepcopy(env_cfg))

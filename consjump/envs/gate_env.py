@@ -334,7 +334,9 @@ class GateEnv:
                 self.low.step(low_actions)
                 self.after_low_step(k)
             any_done = self.end_step()
-        return self.get_observations(), self.reward_t.clone(), self.done_t.clone(), self.step_extras(any_done)
+        extras = {"time_outs": self.truncated_t.clone(), "stats": self.ep_final_t[:, : ge.NUM_STATS].clone(),
+                  "log": self.episode_log(self.done_t.bool()) if any_done else {}}
+        return self.get_observations(), self.reward_t.clone(), self.done_t.clone(), extras
 
     # -- the step in pieces: step() runs them with the frozen low level; LowUnderGateEnv with a learning one ------
     def begin_step(self, actions: torch.Tensor) -> None:
@@ -390,12 +392,7 @@ class GateEnv:
             self.inner_trace = {k: torch.stack([snap[k] for snap in snaps]) for k in snaps[0]}
         return any_done
 
-    def step_extras(self, any_done: bool) -> dict:
-        """rsl_rl's extras of the last high-level step: time-outs, episode statistics and the episode log."""
-        return {"time_outs": self.truncated_t.clone(), "stats": self.ep_final_t[:, : ge.NUM_STATS].clone(),
-                "log": self._episode_log(self.done_t.bool()) if any_done else {}}
-
-    def _episode_log(self, done: torch.Tensor) -> dict[str, torch.Tensor]:
+    def episode_log(self, done: torch.Tensor) -> dict[str, torch.Tensor]:
         """Values of the episodes that ended this step (one entry per episode, so rsl_rl's mean over the
         iteration is a mean over episodes): reward-term sums divided by the maximum episode duration, as the
         low level logs them, and the gate statistics."""

@@ -100,7 +100,7 @@ class LowUnderGateEnv:
         in contact with the frame (which the penalty charged) and, for the episodes without a fall (whose low-level
         episode began with the gate episode), the low level's reward terms summed and divided by the episode's
         length limit, as LowLevelEnv logs them."""
-        log = {k: v for k, v in self.gate.step_extras(True)["log"].items() if k.startswith("/gate/")}
+        log = {k: v for k, v in self.gate.episode_log(ended).items() if k.startswith("/gate/")}
         log["/gate/contact_steps"] = self.contact_steps_t[ended].clone()
         self.contact_steps_t[ended] = 0.0
         whole = ended & (self.gate.ep_final_t[:, ge.FELL] == 0)
