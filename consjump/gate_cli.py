@@ -59,7 +59,8 @@ def run_train_high(args) -> int:
     runner_cfg["algorithm"]["symmetry_cfg"] = symmetry_cfg(args.symmetry, args.mirror_loss_coeff)
     run_dir = train_high(args.low, cfg, runner_cfg, args.max_iterations, log_root=args.log_root,
                          run_name=args.run_name, resume_from=resume_from,
-                         action_std=args.reset_action_std, fresh_critic=args.fresh_critic)
+                         action_std=args.reset_action_std, fresh_critic=args.fresh_critic,
+                         critic_warmup=args.critic_warmup)
     if run_dir is not None:
         print(f"run folder: {run_dir}")
     return 0

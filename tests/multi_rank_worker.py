@@ -16,8 +16,8 @@ from consjump import cli
 
 
 def main(out_dir: str, argv: list[str]) -> int:
-    def learn_and_dump(runner, run_dir, iterations, resume_from, action_std=None, fresh_critic=False):
-        learn(runner, run_dir, iterations, resume_from, action_std, fresh_critic)
+    def learn_and_dump(runner, run_dir, iterations, resume_from, *resume_options):
+        learn(runner, run_dir, iterations, resume_from, *resume_options)
         state = runner.alg.save()
         state["amp_optimizer_state_dict"] = runner.alg.discriminator_optimizer.state_dict()
         state["replay_buffer"] = runner.alg.replay_buffer.state_dict()

@@ -125,10 +125,16 @@ def test_cli_train_low_under_gate_fine_tunes_a_plain_low_level(tmp_path):
         moved = max((after[part][k] - before[part][k]).abs().max() for k in before[part] if k.endswith("weight"))
         assert moved < 5e-3, (part, moved)
 
-    # the fine-tuned checkpoint resumes under the gate without --fresh-critic
-    assert main([*under, "--checkpoint", os.path.join(run, "model_1.pt"), "--run-name", "again"]) == 0
+    # the fine-tuned checkpoint resumes under the gate without --fresh-critic; a one-iteration critic warm-up then
+    # leaves the actor (normaliser included) and the discriminator exactly as they were
+    assert main([*under, "--checkpoint", os.path.join(run, "model_1.pt"), "--run-name", "again",
+                 "--critic-warmup", "1"]) == 0
     (again,) = glob.glob(os.path.join(root, "*_again"))
-    assert torch.load(os.path.join(again, "model_2.pt"), weights_only=True)["iter"] == 2
+    warmed = torch.load(os.path.join(again, "model_2.pt"), weights_only=True)
+    assert warmed["iter"] == 2 and json.load(open(os.path.join(again, "config.json")))["critic_warmup"] == 1
+    for part in ("actor_state_dict", "amp_discriminator_state_dict"):
+        assert all(torch.equal(warmed[part][k], after[part][k]) for k in after[part]), part
+    assert not torch.equal(warmed["critic_state_dict"]["mlp.0.weight"], after["critic_state_dict"]["mlp.0.weight"])
 
 
 def test_cli_train_low_under_a_missing_gate_policy(tmp_path, capsys):

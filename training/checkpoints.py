@@ -61,6 +61,30 @@ def load_checkpoint(
     return ckpt
 
 
+def load_actor_optimizer_state(alg, loaded_dict: dict, path: str) -> None:
+    """The actor's share of a checkpoint's Adam state, and its learning rate, into alg's optimiser; the critic's share
+    stays fresh. rsl_rl's PPO steps chain(actor, critic) parameters as one group, so the checkpoint's first entries
+    are the actor's. Why: a fresh optimiser takes ~learning-rate steps on every actor weight at once (Adam's first
+    steps are sign-like), at the configured rate (1e-3) instead of the adapted one (2.6e-4 for the shipped low
+    level): enough to wreck a converged actor in one iteration (TRAINING.md, session 44)."""
+    if "optimizer_state_dict" not in loaded_dict:
+        raise ValueError(f"{path}: no optimizer_state_dict, so the actor's Adam state cannot be kept")
+    saved = loaded_dict["optimizer_state_dict"]
+    merged = alg.optimizer.state_dict()  # this run's groups; no state yet for the fresh critic
+    for index, param in enumerate(alg.actor.parameters()):
+        state = saved["state"].get(index)
+        if state is None:
+            continue
+        if state["exp_avg"].shape != param.shape:
+            raise ValueError(f"{path}: optimiser entry {index} has shape {tuple(state['exp_avg'].shape)}, the actor's "
+                             f"parameter {tuple(param.shape)}: not an rsl_rl PPO optimiser of this actor")
+        merged["state"][index] = state
+    for group in merged["param_groups"]:
+        group["lr"] = saved["param_groups"][0]["lr"]
+    alg.optimizer.load_state_dict(merged)  # torch's own placement of the moments and step counters
+    alg.learning_rate = saved["param_groups"][0]["lr"]
+
+
 class AtomicOnPolicyRunner(OnPolicyRunner):
     """OnPolicyRunner with atomic saves, weights-only, size-checked loads and CPU ranks; training is rsl_rl's own."""
 
@@ -100,6 +124,8 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
         loaded_dict = load_checkpoint(path, self.expected_obs_dims(load_cfg), map_location)
         if self.alg.load(loaded_dict, load_cfg, strict):
             self.current_learning_iteration = loaded_dict["iter"]
+        if load_cfg is not None and load_cfg.get("actor_optimizer"):
+            load_actor_optimizer_state(self.alg, loaded_dict, path)
         return loaded_dict["infos"]
 
     def expected_obs_dims(self, load_cfg: dict | None = None) -> dict[str, int]:

@@ -57,6 +57,7 @@ def train_high(
     resume_from: str | None = None,
     action_std: list[float] | None = None,
     fresh_critic: bool = False,
+    critic_warmup: int = 0,
 ) -> str | None:
     """Train (or resume from a checkpoint into a new run folder); returns the run folder (None on ranks > 0 of a
     multi-GPU run, which write nothing). Ctrl-C or SIGTERM saves model_<it>.pt of the iteration reached before it
@@ -78,7 +79,7 @@ def train_high(
                             {"env": dataclasses.asdict(env.cfg), "runner": runner_cfg,
                              "low_checkpoint": os.path.abspath(low_checkpoint), "resumed_from": resume_from,
                              "reset_action_std": action_std, "fresh_critic": fresh_critic,
-                             "max_iterations": max_iterations})
+                             "critic_warmup": critic_warmup, "max_iterations": max_iterations})
     runner = AtomicOnPolicyRunner(env, runner_cfg, log_dir=run_dir, device=str(env.device))
-    learn(runner, run_dir, max_iterations, resume_from, action_std, fresh_critic)
+    learn(runner, run_dir, max_iterations, resume_from, action_std, fresh_critic, critic_warmup)
     return run_dir

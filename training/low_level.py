@@ -46,12 +46,12 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
               reference_init: float = 0.5, log_root: str = LOG_ROOT, run_name: str = "",
               resume_from: str | None = None, action_std: list[float] | None = None,
               under_gate: str | None = None, gate_contact_weight: float = GATE_CONTACT_WEIGHT,
-              fresh_critic: bool = False) -> str | None:
+              fresh_critic: bool = False, critic_warmup: int = 0) -> str | None:
     """Train (or resume from a checkpoint into a new run folder); returns the run folder (None on ranks > 0 of a
     multi-GPU run, which write nothing). env_cfg.sim holds this process's device and seed. under_gate: a gate
     policy checkpoint; the low level then learns under its commands, with gate_contact_weight per contact step.
     fresh_critic: keep the actor and discriminator of resume_from, start the critic anew (a plain low level's
-    critic under the gate, whose critic also sees o_H)."""
+    critic under the gate, whose critic also sees o_H); critic_warmup: iterations that train the critic alone first."""
     if iterations <= 0:
         raise ValueError(f"--max-iterations must be positive, got {iterations}")
     if resume_from is not None and not os.path.isfile(resume_from):
@@ -77,11 +77,11 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
                              "under_gate": None if under_gate is None else _under_gate_record(env, under_gate),
                              "motion_clips": library.names, "reference_init": reference_init,
                              "resumed_from": resume_from, "reset_action_std": action_std, "fresh_critic": fresh_critic,
-                             "max_iterations": iterations})
+                             "critic_warmup": critic_warmup, "max_iterations": iterations})
     runner = AtomicOnPolicyRunner(env, runner_cfg, log_dir=run_dir, device=str(env.device))
     gen = torch.Generator(device=env.device).manual_seed(env_cfg.sim.seed + 1)
     runner.alg.set_reference_sampler(functools.partial(library.sample_amp_pairs, dt=env.control_dt, generator=gen))
-    learn(runner, run_dir, iterations, resume_from, action_std, fresh_critic)
+    learn(runner, run_dir, iterations, resume_from, action_std, fresh_critic, critic_warmup)
     return run_dir
 
 
@@ -139,7 +139,8 @@ def run_train_low(args) -> int:
     run_dir = train_low(cfg, runner_cfg, args.max_iterations, motions=args.motions, reference_init=reference_init,
                         log_root=args.log_root, run_name=args.run_name, resume_from=resume_from,
                         action_std=args.reset_action_std, under_gate=args.under_gate,
-                        gate_contact_weight=args.gate_contact_weight, fresh_critic=args.fresh_critic)
+                        gate_contact_weight=args.gate_contact_weight, fresh_critic=args.fresh_critic,
+                        critic_warmup=args.critic_warmup)
     if run_dir is not None:
         print(f"run folder: {run_dir}")
     return 0

@@ -26,6 +26,7 @@ import torch
 
 from consjump.atomic import write_json
 from consjump.config import parse_override
+from consjump.training.critic_warmup import add_critic_warmup
 
 
 def apply_runner_overrides(cfg: dict, overrides: list[str]) -> dict:
@@ -175,7 +176,7 @@ def set_action_std(runner, std: list[float]) -> None:
 
 # What a resume with a fresh critic loads: the actor (with its normaliser and action noise) and the iteration count;
 # the critic and the Adam state (whose moments are the old critic's too) start anew.
-FRESH_CRITIC_LOAD = {"actor": True, "critic": False, "optimizer": False, "iteration": True}
+FRESH_CRITIC_LOAD = {"actor": True, "critic": False, "optimizer": False, "actor_optimizer": True, "iteration": True}
 
 
 def _interrupt(signum, frame):
@@ -198,12 +199,14 @@ def on_sigterm(handler):
 
 
 def learn(runner, run_dir: str | None, iterations: int, resume_from: str | None,
-          action_std: list[float] | None = None, fresh_critic: bool = False) -> None:
+          action_std: list[float] | None = None, fresh_critic: bool = False, critic_warmup: int = 0) -> None:
     """runner.learn with resume (the loaded iteration is not repeated) and a checkpoint on Ctrl-C or SIGTERM into
     run_dir (rank 0's; None on the other ranks, which stop without saving). Every rank loads resume_from, so all
     start alike; action_std, if given, then replaces the policy's action noise (set_action_std); fresh_critic keeps
     only the actor of resume_from (FRESH_CRITIC_LOAD, and an AMP runner's discriminator), for a critic trained on
-    other rewards or inputs."""
+    other rewards or inputs; critic_warmup: the first that many iterations train the critic alone (critic_warmup.py)."""
+    if critic_warmup and resume_from is None:
+        raise ValueError("--critic-warmup trains a critic for a checkpoint's actor: give --checkpoint or --resume")
     if str(runner.device).startswith("cuda"):
         # TF32 matmuls: the PPO and discriminator updates are most of an iteration's time on the GPU, and RL
         # gradients do not need full FP32 mantissas (Isaac Lab's trainers leave this to the user; we choose it).
@@ -217,6 +220,7 @@ def learn(runner, run_dir: str | None, iterations: int, resume_from: str | None,
         runner.current_learning_iteration += 1
     if action_std is not None:
         set_action_std(runner, action_std)
+    add_critic_warmup(runner.alg, critic_warmup, runner.cfg["algorithm"]["learning_rate"])
     try:
         with on_sigterm(_interrupt):  # SIGTERM ends training as Ctrl-C does, with the checkpoint below
             runner.learn(num_learning_iterations=iterations)
@@ -255,6 +259,10 @@ def add_common_train_args(p, log_root: str, set_help: str) -> None:
                         "critic and optimiser anew; a critic trained on other rewards or inputs would mislead the "
                         "actor (needed from a gate policy trained under another rewards.scale, such as session "
                         "10's, and to take a plain low level under --under-gate)")
+    p.add_argument("--critic-warmup", type=int, default=0, metavar="N",
+                   help="with --checkpoint or --resume: the first N iterations train the critic alone (actor and "
+                        "discriminator held, value loss unclipped, learning rate fixed), so that PPO's first actor "
+                        "steps follow a fitted critic; use it with --fresh-critic")
     p.add_argument("--runner-set", action="append", default=[], metavar="KEY.SUB=VALUE",
                    help="rsl_rl runner config override, e.g. algorithm.learning_rate=5e-4")
 

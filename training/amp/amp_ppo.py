@@ -130,6 +130,8 @@ class AMPPPO(PPO):
         self.reference_sampler = reference_sampler
         self._style_reward_sum = 0.0
         self._style_reward_steps = 0
+        self.discriminator_held = False
+        """True: update() skips the discriminator steps (a critic warm-up keeps the style reward the loaded one's)."""
 
     def set_reference_sampler(self, sampler: ReferenceSampler) -> None:
         """Set the source of reference pairs: sampler(n) -> (s, s_next), each (n, D)."""
@@ -178,7 +180,9 @@ class AMPPPO(PPO):
             self.storage.num_envs * self.storage.num_transitions_per_env // self.num_mini_batches
         )
         loss_dict = super().update()
-        loss_dict.update(self.update_discriminator(num_steps, batch_size))
+        if not self.discriminator_held:
+            loss_dict.update(self.update_discriminator(num_steps, batch_size))
+        loss_dict.update(self._style_reward_log())
         return loss_dict
 
     def update_discriminator(self, num_steps: int, batch_size: int) -> dict[str, float]:
@@ -209,11 +213,14 @@ class AMPPPO(PPO):
             sums["grad_penalty"] += loss_gp.item()
             sums["d_policy"] += d_pol.mean().item()
             sums["d_reference"] += d_ref.mean().item()
-        out = {f"amp_{k}": v / num_steps for k, v in sums.items()}
-        out["amp_style_reward"] = float(self._style_reward_sum) / max(self._style_reward_steps, 1)
+        return {f"amp_{k}": v / num_steps for k, v in sums.items()}
+
+    def _style_reward_log(self) -> dict[str, float]:
+        """The mean style reward of the rollout just used, and a fresh sum for the next."""
+        mean = float(self._style_reward_sum) / max(self._style_reward_steps, 1)
         self._style_reward_sum = 0.0
         self._style_reward_steps = 0
-        return out
+        return {"amp_style_reward": mean}
 
     def _sample_reference(self, n: int) -> tuple[torch.Tensor, torch.Tensor]:
         """Draw n reference pairs and check they match the env's AMP state size."""
