@@ -174,8 +174,9 @@ def set_action_std(runner, std: list[float]) -> None:
             dist.log_std_param.copy_(value.log())
 
 
-# What a resume with a fresh critic loads: the actor (with its normaliser and action noise) and the iteration count;
-# the critic and the Adam state (whose moments are the old critic's too) start anew.
+# What a resume with a fresh critic loads: the actor (with its normaliser and action noise), the actor's share of the
+# Adam state with the adapted learning rate (checkpoints.load_actor_optimizer_state) and the iteration count; the
+# critic and its Adam moments start anew.
 FRESH_CRITIC_LOAD = {"actor": True, "critic": False, "optimizer": False, "actor_optimizer": True, "iteration": True}
 
 
@@ -255,10 +256,10 @@ def add_common_train_args(p, log_root: str, set_help: str) -> None:
                    help="floor of the policy's action noise std while training (the learned std below it is clamped "
                         "up to it), so PPO cannot collapse exploration; evaluation uses the mean and is unaffected")
     p.add_argument("--fresh-critic", action="store_true",
-                   help="with --checkpoint or --resume: keep the actor (and an AMP run's discriminator), start the "
-                        "critic and optimiser anew; a critic trained on other rewards or inputs would mislead the "
-                        "actor (needed from a gate policy trained under another rewards.scale, such as session "
-                        "10's, and to take a plain low level under --under-gate)")
+                   help="with --checkpoint or --resume: keep the actor (with its Adam state and learning rate, and "
+                        "an AMP run's discriminator), start the critic anew; a critic trained on other rewards or "
+                        "inputs would mislead the actor (needed from a gate policy trained under another "
+                        "rewards.scale, such as session 10's, and to take a plain low level under --under-gate)")
     p.add_argument("--critic-warmup", type=int, default=0, metavar="N",
                    help="with --checkpoint or --resume: the first N iterations train the critic alone (actor and "
                         "discriminator held, value loss unclipped, learning rate fixed), so that PPO's first actor "
