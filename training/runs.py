@@ -221,7 +221,8 @@ def learn(runner, run_dir: str | None, iterations: int, resume_from: str | None,
         runner.current_learning_iteration += 1
     if action_std is not None:
         set_action_std(runner, action_std)
-    add_critic_warmup(runner.alg, critic_warmup, runner.cfg["algorithm"]["learning_rate"])
+    if critic_warmup:
+        add_critic_warmup(runner.alg, critic_warmup, runner.cfg["algorithm"]["learning_rate"])
     try:
         with on_sigterm(_interrupt):  # SIGTERM ends training as Ctrl-C does, with the checkpoint below
             runner.learn(num_learning_iterations=iterations)
