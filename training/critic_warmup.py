@@ -2,13 +2,14 @@
 discriminator) held exactly as loaded.
 
 Why: a fresh critic's advantages are noise, and PPO acting on them wrecked a trained low level within ~80 iterations
-(TRAINING.md, session 43: 46% of random gates against 82.7% with its own critic). Two rsl_rl settings make a fresh
-critic slow to catch up, so the warm-up changes them while it lasts and puts them back after:
+(TRAINING.md, session 43: 46% of random gates against 82.7% with its own critic; with this warm-up, 80.4%, session
+44). Two rsl_rl settings work against a warm-up, so it changes them while it lasts and puts them back after:
 - the clipped value loss lets a value move at most clip_param from its rollout estimate per update, so a critic
   starting at 0 needs (return / clip_param) iterations before it can match the returns; the warm-up fits unclipped;
-- the adaptive learning rate rises by 1.5x on any KL below desired_kl / 2, and a frozen actor's KL is rounding noise,
-  so the warm-up holds the rate fixed (at the run's configured rate, a fresh critic's) and the rate after it is the
-  one before it (a fresh-critic resume loads the actor's adapted rate and Adam state: checkpoints.py).
+- the adaptive learning rate follows the actor's KL, which a held actor does not move (exactly 0 on CPU; any
+  rounding gap between the rollout's and the update's batches would raise the rate 1.5x per mini-batch), so the
+  warm-up holds the rate fixed at the run's configured one (a fresh critic's), and the rate after it is the one
+  before it (a fresh-critic resume loads the actor's adapted rate and Adam state: checkpoints.py).
 The actor's parameters get no gradients (so Adam leaves their moments as they were) and its observation normaliser is
 put back after each update, so the actor that leaves the warm-up is bit for bit the one that entered it."""
 
