@@ -175,6 +175,19 @@ def add_gate_contact_penalty(gate_contact_points: wp.array(dtype=int), non_finit
 
 
 @wp.kernel
+def add_gate_success_reward(gate_done: wp.array(dtype=float), gate_ep_final: wp.array2d(dtype=float),
+                            weight: float, reward: wp.array(dtype=float)):
+    """The low level's reward under the gate policy: weight (>= 0) in the step whose gate episode ends in success
+    (passage, then the run-out without a fall or the time limit: gate_env.succeeded), so that landing is paid for
+    itself and not only through the bootstrapped value a fall forfeits."""
+    w = wp.tid()
+    if gate_done[w] != 0.0:
+        f = gate_ep_final[w, FELL]
+        t = gate_ep_final[w, TIMEOUT]
+        reward[w] += weight * gate_ep_final[w, PASSED] * (1.0 - f) * (1.0 - t)
+
+
+@wp.kernel
 def merge_gate_episode_ends(gate_done: wp.array(dtype=float), gate_ep_final: wp.array2d(dtype=float),
                             low_terminated: wp.array(dtype=float), done: wp.array(dtype=float),
                             time_out: wp.array(dtype=float)):

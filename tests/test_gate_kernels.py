@@ -115,6 +115,21 @@ def test_gate_contact_penalty_charges_each_contact_step_of_a_finite_world(rng):
     np.testing.assert_array_equal(steps_wp.numpy(), steps + charged)
 
 
+def test_gate_success_reward_pays_the_step_that_ends_a_successful_episode(rng):
+    """Worlds: no end; success; a miss; passage then a fall; passage cut by the time limit; a pass not yet ended."""
+    gate_done = np.array([0, 1, 1, 1, 1, 0], np.float32)
+    ep_final = np.zeros((6, ge.NUM_EP), np.float32)
+    ep_final[:, ge.PASSED] = [0, 1, 0, 1, 1, 1]
+    ep_final[:, ge.FELL] = [0, 0, 0, 1, 0, 0]
+    ep_final[:, ge.TIMEOUT] = [0, 0, 0, 0, 1, 0]
+    reward = rng.normal(size=6).astype(np.float32)
+    reward_wp = arr(reward)
+    wp.launch(ge.add_gate_success_reward, 6, [arr(gate_done), arr(ep_final), 2.5, reward_wp], device=DEV)
+    success = gate_done * ep_final[:, ge.PASSED] * (1 - ep_final[:, ge.FELL]) * (1 - ep_final[:, ge.TIMEOUT])
+    np.testing.assert_array_equal(success, [0, 1, 0, 0, 0, 0])
+    np.testing.assert_allclose(reward_wp.numpy(), reward + 2.5 * success, rtol=1e-6)
+
+
 def test_gate_episode_ends_merge_into_the_low_levels_as_the_gate_outcome_says():
     """Worlds: no gate end; a passage with run-out; a miss; a time limit; a passage in the step the robot fell; a gate
     end after an earlier fall in the step; a low-level fall alone. numpy reference below."""

@@ -90,9 +90,11 @@ def test_a_gate_episode_at_its_time_limit_ends_the_low_levels_as_a_failure():
             assert extras["log"] == {}
 
 
-def test_a_positive_gate_contact_weight_is_refused():
+def test_a_positive_gate_contact_weight_or_a_negative_success_weight_is_refused():
     with pytest.raises(ValueError, match="gate_contact_weight is a penalty"):
         LowUnderGateEnv(small_cfg(), SpyGatePolicy(2), 0.5)
+    with pytest.raises(ValueError, match="gate_success_weight is a reward"):
+        LowUnderGateEnv(small_cfg(), SpyGatePolicy(2), -1.0, -0.5)
 
 
 def test_cli_train_low_under_gate_fine_tunes_a_plain_low_level(tmp_path):
@@ -111,10 +113,11 @@ def test_cli_train_low_under_gate_fine_tunes_a_plain_low_level(tmp_path):
     assert glob.glob(os.path.join(root, "*_refused")) == []
 
     assert main([*under, "--checkpoint", plain, "--fresh-critic", "--run-name", "tuned",
-                 "--gate-contact-weight", "-2"]) == 0
+                 "--gate-contact-weight", "-2", "--gate-success-weight", "3"]) == 0
     (run,) = glob.glob(os.path.join(root, "*_tuned"))
     config = json.load(open(os.path.join(run, "config.json")))
     assert config["under_gate"]["gate_policy"] == str(gate) and config["under_gate"]["gate_contact_weight"] == -2.0
+    assert config["under_gate"]["gate_success_weight"] == 3.0
     assert config["fresh_critic"] and config["env"]["sim"]["num_envs"] == 2
     assert config["under_gate"]["gate_env"]["decimation"] == 5
     before = torch.load(plain, weights_only=True)

@@ -46,10 +46,12 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
               reference_init: float = 0.5, log_root: str = LOG_ROOT, run_name: str = "",
               resume_from: str | None = None, action_std: list[float] | None = None,
               under_gate: str | None = None, gate_contact_weight: float = GATE_CONTACT_WEIGHT,
+              gate_success_weight: float = 0.0,
               fresh_critic: bool = False, critic_warmup: int = 0) -> str | None:
     """Train (or resume from a checkpoint into a new run folder); returns the run folder (None on ranks > 0 of a
     multi-GPU run, which write nothing). env_cfg.sim holds this process's device and seed. under_gate: a gate
-    policy checkpoint; the low level then learns under its commands, with gate_contact_weight per contact step.
+    policy checkpoint; the low level then learns under its commands, with gate_contact_weight per contact step and
+    gate_success_weight per gate episode that ends in success.
     fresh_critic: keep the actor and discriminator of resume_from, start the critic anew (a plain low level's
     critic under the gate, whose critic also sees o_H); critic_warmup: iterations that train the critic alone first."""
     if iterations <= 0:
@@ -63,7 +65,8 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
         print(f"train low: {resume_from} was trained under other settings; this run uses (--set keeps the "
               f"recorded ones):\n  " + "\n  ".join(changed), file=sys.stderr)
     torch.manual_seed(env_cfg.sim.seed)
-    env = LowLevelEnv(env_cfg) if under_gate is None else _under_gate_env(env_cfg, under_gate, gate_contact_weight)
+    env = (LowLevelEnv(env_cfg) if under_gate is None
+           else _under_gate_env(env_cfg, under_gate, gate_contact_weight, gate_success_weight))
     if under_gate is not None and resume_from is not None and not fresh_critic:
         _check_critic_sees_the_gate(resume_from, env.get_observations()["critic"].shape[-1])
     library = MotionLibrary.load(motions, device=env.device, seed=env_cfg.sim.seed)
@@ -85,7 +88,8 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
     return run_dir
 
 
-def _under_gate_env(env_cfg: LowLevelEnvConfig, high_checkpoint: str, gate_contact_weight: float):
+def _under_gate_env(env_cfg: LowLevelEnvConfig, high_checkpoint: str, gate_contact_weight: float,
+                    gate_success_weight: float):
     """LowUnderGateEnv with the gate policy's interface (offset, limits, o_H) from the config beside it."""
     if not os.path.isfile(high_checkpoint):
         raise FileNotFoundError(f"--under-gate: gate policy checkpoint not found: {high_checkpoint}")
@@ -93,7 +97,7 @@ def _under_gate_env(env_cfg: LowLevelEnvConfig, high_checkpoint: str, gate_conta
     restore_policy_interface(cfg, high_checkpoint)
     high = load_high_level_policy(high_checkpoint, device=torch_device(env_cfg.sim.device),
                                   gate_distance_obs=cfg.gate_distance_obs)
-    return LowUnderGateEnv(cfg, high, gate_contact_weight)
+    return LowUnderGateEnv(cfg, high, gate_contact_weight, gate_success_weight)
 
 
 def _check_critic_sees_the_gate(checkpoint: str, critic_dim: int) -> None:
@@ -109,7 +113,7 @@ def _under_gate_record(env: LowUnderGateEnv, high_checkpoint: str) -> dict:
     """What the run config keeps of the gate task (its low-level part is the run's "env")."""
     gate_task = {k: v for k, v in dataclasses.asdict(env.cfg).items() if k != "low"}
     return {"gate_policy": os.path.abspath(high_checkpoint), "gate_contact_weight": env.gate_contact_weight,
-            "gate_env": gate_task}
+            "gate_success_weight": env.gate_success_weight, "gate_env": gate_task}
 
 
 def add_train_low_args(p) -> None:
@@ -122,6 +126,9 @@ def add_train_low_args(p) -> None:
                         "to fine-tune with --checkpoint)")
     p.add_argument("--gate-contact-weight", type=float, default=GATE_CONTACT_WEIGHT,
                    help=f"with --under-gate: reward per step in contact with the gate (default {GATE_CONTACT_WEIGHT})")
+    p.add_argument("--gate-success-weight", type=float, default=0.0,
+                   help="with --under-gate: reward in the step whose gate episode ends in success (passage, then the "
+                        "run-out without a fall; default 0)")
     add_common_train_args(p, LOG_ROOT, "env config override, e.g. rewards.task_ratio=0.8")
 
 
@@ -139,7 +146,8 @@ def run_train_low(args) -> int:
     run_dir = train_low(cfg, runner_cfg, args.max_iterations, motions=args.motions, reference_init=reference_init,
                         log_root=args.log_root, run_name=args.run_name, resume_from=resume_from,
                         action_std=args.reset_action_std, under_gate=args.under_gate,
-                        gate_contact_weight=args.gate_contact_weight, fresh_critic=args.fresh_critic,
+                        gate_contact_weight=args.gate_contact_weight,
+                        gate_success_weight=args.gate_success_weight, fresh_critic=args.fresh_critic,
                         critic_warmup=args.critic_warmup)
     if run_dir is not None:
         print(f"run folder: {run_dir}")

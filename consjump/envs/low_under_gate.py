@@ -29,11 +29,14 @@ class LowUnderGateEnv:
 
     num_actions = aliengo.NUM_JOINTS
 
-    def __init__(self, cfg: GateEnvConfig, high_policy, gate_contact_weight: float):
+    def __init__(self, cfg: GateEnvConfig, high_policy, gate_contact_weight: float, gate_success_weight: float = 0.0):
         """high_policy: o_H (N, 38 or 39) -> a_H (N, 2), frozen (consjump.envs.gate_env.load_high_level_policy).
-        gate_contact_weight: added to the low level's reward in each step with robot-gate contact (<= 0)."""
+        gate_contact_weight: added to the low level's reward in each step with robot-gate contact (<= 0).
+        gate_success_weight: added in the step whose gate episode ends in success (>= 0)."""
         if gate_contact_weight > 0:
             raise ValueError(f"gate_contact_weight is a penalty and must be <= 0, got {gate_contact_weight}")
+        if gate_success_weight < 0:
+            raise ValueError(f"gate_success_weight is a reward and must be >= 0, got {gate_success_weight}")
         self.gate = GateEnv(cfg, low_policy=None)
         self.cfg = self.gate.cfg
         self.low = self.gate.low
@@ -42,6 +45,7 @@ class LowUnderGateEnv:
         self.episode_length_buf = self.low.episode_length_buf
         self.high_policy = high_policy
         self.gate_contact_weight = float(gate_contact_weight)
+        self.gate_success_weight = float(gate_success_weight)
         self.contact_steps = wp.zeros(self.num_envs, dtype=float, device=self.gate.wp_device)
         self.contact_steps_t = wp.to_torch(self.contact_steps)
         self.done = wp.zeros(self.num_envs, dtype=float, device=self.gate.wp_device)
@@ -87,6 +91,9 @@ class LowUnderGateEnv:
             if self.gate.end_step():
                 wp.launch(ge.merge_gate_episode_ends, self.num_envs, [
                     self.gate.done, self.gate.ep_final, self.low.terminated, self.done, self.time_out],
+                    device=self.gate.wp_device)
+                wp.launch(ge.add_gate_success_reward, self.num_envs, [
+                    self.gate.done, self.gate.ep_final, self.gate_success_weight, wp.from_torch(reward)],
                     device=self.gate.wp_device)
                 log = self._episode_log(self.gate.done_t.bool())
             self._next_command()
