@@ -4,6 +4,7 @@ they entered, the critic learns unclipped, the learning rate is the one before, 
 from __future__ import annotations
 
 import copy
+import os
 
 import pytest
 import torch
@@ -150,3 +151,14 @@ def test_a_fresh_critic_resume_keeps_the_actors_adam_state_and_learning_rate(tmp
     torch.save(stripped, tmp_path / "stripped.pt")
     with pytest.raises(ValueError, match="stripped.pt: no optimizer_state_dict"):
         amp_runner().load(str(tmp_path / "stripped.pt"), FRESH_CRITIC_LOAD)
+
+
+def test_cli_refuses_a_warmup_without_a_checkpoint_before_it_makes_a_run_folder(tmp_path, capsys):
+    from consjump.cli import main
+
+    root = tmp_path / "logs"
+    for task in (["low"], ["high", "--low", str(tmp_path / "unused.pt")]):
+        assert main(["train", *task, "--num-envs", "2", "--max-iterations", "1", "--critic-warmup", "3",
+                     "--log-root", str(root)]) == 2
+        assert "--critic-warmup trains a critic for a checkpoint's actor" in capsys.readouterr().err
+        assert not root.exists() or os.listdir(root) == []

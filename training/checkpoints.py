@@ -79,10 +79,10 @@ def load_actor_optimizer_state(alg, loaded_dict: dict, path: str) -> None:
             raise ValueError(f"{path}: optimiser entry {index} has shape {tuple(state['exp_avg'].shape)}, the actor's "
                              f"parameter {tuple(param.shape)}: not an rsl_rl PPO optimiser of this actor")
         merged["state"][index] = state
-    for group in merged["param_groups"]:
-        group["lr"] = saved["param_groups"][0]["lr"]
-    alg.optimizer.load_state_dict(merged)  # torch's own placement of the moments and step counters
     alg.learning_rate = saved["param_groups"][0]["lr"]
+    for group in merged["param_groups"]:
+        group["lr"] = alg.learning_rate
+    alg.optimizer.load_state_dict(merged)  # torch's own placement of the moments and step counters
 
 
 class AtomicOnPolicyRunner(OnPolicyRunner):

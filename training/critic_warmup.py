@@ -22,8 +22,7 @@ def add_critic_warmup(alg, iterations: int, learning_rate: float) -> None:
     """Make the next `iterations` calls of alg.update (an rsl_rl PPO, or AMPPPO) critic-only, at `learning_rate`
     (a fresh critic learns at the run's configured rate, not at the rate the actor's resume adapted down to); later
     calls are unchanged. The loss dict of a warm-up update gains "critic_warmup": 1.0, which TensorBoard logs."""
-    if iterations < 0:
-        raise ValueError(f"--critic-warmup must be >= 0 iterations, got {iterations}")
+    check_warmup_iterations(iterations)
     if iterations == 0:
         return
     full_update = alg.update
@@ -37,6 +36,11 @@ def add_critic_warmup(alg, iterations: int, learning_rate: float) -> None:
         return _critic_only_update(alg, full_update, learning_rate)
 
     alg.update = update
+
+
+def check_warmup_iterations(iterations: int) -> None:
+    if iterations < 0:
+        raise ValueError(f"--critic-warmup must be >= 0 iterations, got {iterations}")
 
 
 def _critic_only_update(alg, full_update, learning_rate: float) -> dict[str, float]:

@@ -15,7 +15,7 @@ from consjump.envs.gate_env import GateEnv, GateEnvConfig
 from consjump.policy import load_low_level_policy, torch_device
 from consjump.training.checkpoints import AtomicOnPolicyRunner
 from consjump.training.ppo_cfg import ppo_runner_cfg
-from consjump.training.runs import config_beside, learn, start_run_dir
+from consjump.training.runs import check_resume_options, config_beside, learn, start_run_dir
 
 LOG_ROOT = os.path.join("logs", "high")
 
@@ -64,8 +64,7 @@ def train_high(
     stops."""
     if max_iterations <= 0:
         raise ValueError(f"--max-iterations must be positive, got {max_iterations}")
-    if fresh_critic and resume_from is None:
-        raise ValueError("--fresh-critic keeps the actor of a checkpoint: give --checkpoint or --resume")
+    check_resume_options(resume_from, fresh_critic, critic_warmup)
     if resume_from is not None and not os.path.isfile(resume_from):
         raise FileNotFoundError(f"checkpoint to resume not found: {resume_from}")
     if resume_from is not None and not fresh_critic:

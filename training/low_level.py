@@ -21,8 +21,8 @@ from consjump.motions.synth import SYNTH_VERSION
 from consjump.policy import torch_device
 from consjump.training.amp import amp_runner_cfg
 from consjump.training.checkpoints import AtomicOnPolicyRunner, load_checkpoint
-from consjump.training.runs import (add_common_train_args, launch_ranks, learn, resume_checkpoint,
-                                    runner_cfg_from_args, settings_changed_since, start_run_dir)
+from consjump.training.runs import (add_common_train_args, check_resume_options, launch_ranks, learn,
+                                    resume_checkpoint, runner_cfg_from_args, settings_changed_since, start_run_dir)
 
 LOG_ROOT = os.path.join("logs", "low")
 # Per low-level step with robot-gate contact under --under-gate. Our choice: about what full tracking pays a step
@@ -58,8 +58,7 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
         raise ValueError(f"--max-iterations must be positive, got {iterations}")
     if resume_from is not None and not os.path.isfile(resume_from):
         raise FileNotFoundError(f"checkpoint to resume not found: {resume_from}")
-    if fresh_critic and resume_from is None:
-        raise ValueError("--fresh-critic keeps the actor of a checkpoint: give --checkpoint or --resume")
+    check_resume_options(resume_from, fresh_critic, critic_warmup)
     env_cfg.validate()
     if resume_from is not None and (changed := settings_changed_since(resume_from, dataclasses.asdict(env_cfg))):
         print(f"train low: {resume_from} was trained under other settings; this run uses (--set keeps the "

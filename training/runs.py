@@ -26,7 +26,7 @@ import torch
 
 from consjump.atomic import write_json
 from consjump.config import parse_override
-from consjump.training.critic_warmup import add_critic_warmup
+from consjump.training.critic_warmup import add_critic_warmup, check_warmup_iterations
 
 
 def apply_runner_overrides(cfg: dict, overrides: list[str]) -> dict:
@@ -180,6 +180,16 @@ def set_action_std(runner, std: list[float]) -> None:
 FRESH_CRITIC_LOAD = {"actor": True, "critic": False, "optimizer": False, "actor_optimizer": True, "iteration": True}
 
 
+def check_resume_options(resume_from: str | None, fresh_critic: bool, critic_warmup: int) -> None:
+    """Refuse --fresh-critic and --critic-warmup without a checkpoint to resume (trainers call it before they make
+    a run folder, so a refused command leaves none behind)."""
+    check_warmup_iterations(critic_warmup)
+    if fresh_critic and resume_from is None:
+        raise ValueError("--fresh-critic keeps the actor of a checkpoint: give --checkpoint or --resume")
+    if critic_warmup and resume_from is None:
+        raise ValueError("--critic-warmup trains a critic for a checkpoint's actor: give --checkpoint or --resume")
+
+
 def _interrupt(signum, frame):
     raise KeyboardInterrupt
 
@@ -206,8 +216,7 @@ def learn(runner, run_dir: str | None, iterations: int, resume_from: str | None,
     start alike; action_std, if given, then replaces the policy's action noise (set_action_std); fresh_critic keeps
     only the actor of resume_from (FRESH_CRITIC_LOAD, and an AMP runner's discriminator), for a critic trained on
     other rewards or inputs; critic_warmup: the first that many iterations train the critic alone (critic_warmup.py)."""
-    if critic_warmup and resume_from is None:
-        raise ValueError("--critic-warmup trains a critic for a checkpoint's actor: give --checkpoint or --resume")
+    check_resume_options(resume_from, fresh_critic, critic_warmup)
     if str(runner.device).startswith("cuda"):
         # TF32 matmuls: the PPO and discriminator updates are most of an iteration's time on the GPU, and RL
         # gradients do not need full FP32 mantissas (Isaac Lab's trainers leave this to the user; we choose it).
