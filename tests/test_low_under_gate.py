@@ -97,7 +97,7 @@ def test_a_positive_gate_contact_weight_or_a_negative_success_weight_is_refused(
         LowUnderGateEnv(small_cfg(), SpyGatePolicy(2), -1.0, -0.5)
 
 
-def test_cli_train_low_under_gate_fine_tunes_a_plain_low_level(tmp_path):
+def test_cli_train_low_under_gate_fine_tunes_a_plain_low_level(tmp_path, monkeypatch):
     root = str(tmp_path / "logs")
     quick = ["--num-envs", "2", "--log-root", root, "--runner-set", "num_steps_per_env=8", "--runner-set",
              "algorithm.num_mini_batches=1", "--runner-set", "algorithm.num_learning_epochs=1"]
@@ -128,10 +128,20 @@ def test_cli_train_low_under_gate_fine_tunes_a_plain_low_level(tmp_path):
         moved = max((after[part][k] - before[part][k]).abs().max() for k in before[part] if k.endswith("weight"))
         assert moved < 5e-3, (part, moved)
 
-    # the fine-tuned checkpoint resumes under the gate without --fresh-critic; a one-iteration critic warm-up then
-    # leaves the actor (normaliser included) and the discriminator exactly as they were
-    assert main([*under, "--checkpoint", os.path.join(run, "model_1.pt"), "--run-name", "again",
-                 "--critic-warmup", "1"]) == 0
+    # the fine-tuned checkpoint resumes under the gate without --fresh-critic, even where torch.load cannot keep the
+    # saved device (a GPU run's file on a CPU: stood in for by refusing every load without map_location); a
+    # one-iteration critic warm-up then leaves the actor (normaliser included) and the discriminator as they were
+    real_load = torch.load
+
+    def load_on_a_cpu_only_machine(*args, map_location=None, **kwargs):
+        if map_location is None:
+            raise RuntimeError("Attempting to deserialize object on a CUDA device")
+        return real_load(*args, map_location=map_location, **kwargs)
+
+    with monkeypatch.context() as patch:
+        patch.setattr(torch, "load", load_on_a_cpu_only_machine)
+        assert main([*under, "--checkpoint", os.path.join(run, "model_1.pt"), "--run-name", "again",
+                     "--critic-warmup", "1"]) == 0
     (again,) = glob.glob(os.path.join(root, "*_again"))
     warmed = torch.load(os.path.join(again, "model_2.pt"), weights_only=True)
     assert warmed["iter"] == 2 and json.load(open(os.path.join(again, "config.json")))["critic_warmup"] == 1

@@ -102,7 +102,7 @@ def _under_gate_env(env_cfg: LowLevelEnvConfig, high_checkpoint: str, gate_conta
 def _check_critic_sees_the_gate(checkpoint: str, critic_dim: int) -> None:
     """Refuse, before a run folder is made, a checkpoint whose critic lacks o_H unless --fresh-critic says so."""
     try:
-        load_checkpoint(checkpoint, {"critic": critic_dim})
+        load_checkpoint(checkpoint, {"critic": critic_dim}, map_location="cpu")  # a GPU run's file on a CPU too
     except ValueError as e:
         raise ValueError(f"{e} Under --under-gate the critic also sees the gate task's o_H: take a plain low level "
                          f"with --fresh-critic.") from e
