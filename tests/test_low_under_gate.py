@@ -97,7 +97,7 @@ def test_a_positive_gate_contact_weight_or_a_negative_success_weight_is_refused(
         LowUnderGateEnv(small_cfg(), SpyGatePolicy(2), -1.0, -0.5)
 
 
-def test_cli_train_low_under_gate_fine_tunes_a_plain_low_level(tmp_path, monkeypatch):
+def test_cli_train_low_under_gate_fine_tunes_a_plain_low_level(tmp_path, monkeypatch, capsys):
     root = str(tmp_path / "logs")
     quick = ["--num-envs", "2", "--log-root", root, "--runner-set", "num_steps_per_env=8", "--runner-set",
              "algorithm.num_mini_batches=1", "--runner-set", "algorithm.num_learning_epochs=1"]
@@ -143,6 +143,14 @@ def test_cli_train_low_under_gate_fine_tunes_a_plain_low_level(tmp_path, monkeyp
         assert main([*under, "--checkpoint", os.path.join(run, "model_1.pt"), "--run-name", "again",
                      "--critic-warmup", "1"]) == 0
     (again,) = glob.glob(os.path.join(root, "*_again"))
+
+    # back in the plain task the gate-seeing critic is refused the same way, and taken with --fresh-critic
+    plain_task = ["train", "low", "--checkpoint", os.path.join(run, "model_1.pt"), "--max-iterations", "1", *quick]
+    capsys.readouterr()
+    assert main([*plain_task, "--run-name", "refused_plain"]) == 2
+    assert "Without --under-gate the critic sees no gate" in capsys.readouterr().err
+    assert glob.glob(os.path.join(root, "*_refused_plain")) == []
+    assert main([*plain_task, "--fresh-critic", "--run-name", "plain_again"]) == 0
     warmed = torch.load(os.path.join(again, "model_2.pt"), weights_only=True)
     assert warmed["iter"] == 2 and json.load(open(os.path.join(again, "config.json")))["critic_warmup"] == 1
     for part in ("actor_state_dict", "amp_discriminator_state_dict"):

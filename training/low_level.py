@@ -66,8 +66,8 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
     torch.manual_seed(env_cfg.sim.seed)
     env = (LowLevelEnv(env_cfg) if under_gate is None
            else _under_gate_env(env_cfg, under_gate, gate_contact_weight, gate_success_weight))
-    if under_gate is not None and resume_from is not None and not fresh_critic:
-        _check_critic_sees_the_gate(resume_from, env.get_observations()["critic"].shape[-1])
+    if resume_from is not None and not fresh_critic:
+        _check_critic_size(resume_from, env.get_observations()["critic"].shape[-1], under_gate is not None)
     library = MotionLibrary.load(motions, device=env.device, seed=env_cfg.sim.seed)
     source = motions or f"built-in, synthesis version {SYNTH_VERSION}, seed {env_cfg.sim.seed}"
     env.set_reference_init(library.sample_frames, reference_init, seed=env_cfg.sim.seed)
@@ -99,13 +99,16 @@ def _under_gate_env(env_cfg: LowLevelEnvConfig, high_checkpoint: str, gate_conta
     return LowUnderGateEnv(cfg, high, gate_contact_weight, gate_success_weight)
 
 
-def _check_critic_sees_the_gate(checkpoint: str, critic_dim: int) -> None:
-    """Refuse, before a run folder is made, a checkpoint whose critic lacks o_H unless --fresh-critic says so."""
+def _check_critic_size(checkpoint: str, critic_dim: int, under_gate: bool) -> None:
+    """Refuse, before a run folder is made, a checkpoint whose critic sees other inputs than this task's (a plain
+    low level's lacks o_H under the gate; one fine-tuned under the gate, as the shipped one, has it in the plain
+    task) unless --fresh-critic says so."""
     try:
         load_checkpoint(checkpoint, {"critic": critic_dim}, map_location="cpu")  # a GPU run's file on a CPU too
     except ValueError as e:
-        raise ValueError(f"{e} Under --under-gate the critic also sees the gate task's o_H: take a plain low level "
-                         f"with --fresh-critic.") from e
+        task = ("Under --under-gate the critic also sees the gate task's o_H: take a plain low level"
+                if under_gate else "Without --under-gate the critic sees no gate: take a low level fine-tuned under it")
+        raise ValueError(f"{e} {task} with --fresh-critic.") from e
 
 
 def _under_gate_record(env: LowUnderGateEnv, high_checkpoint: str) -> dict:
