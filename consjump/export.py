@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -21,8 +22,11 @@ from consjump.training.checkpoints import load_checkpoint
 
 CONTRACT_FORMAT = "consjump-low-level-policy/1"
 ONNX_OPSET = 18
-TOLERANCE = 1.0e-5
-"""Largest |export - torch| allowed on the verification batch."""
+ATOL, RTOL = 1.0e-5, 1.0e-5
+"""An export passes where max |export - torch| <= ATOL + RTOL max |torch| over the verification batch: float32
+rounding grows with the size of the sums, and a trained actor's outputs reach ~20 (the shipped low level's largest
+difference is 1.05e-5, more than an absolute 1e-5 lets through), while a wrong export (a missing normaliser, a
+dropped layer) is off by about the outputs' own size."""
 
 OBSERVATION_LAYOUT = [
     ("base_ang_vel", 3, "rad/s", "base angular velocity (x, y, z), base frame"),
@@ -36,13 +40,15 @@ OBSERVATION_LAYOUT = [
 
 
 def _run_onnx(path: Path, obs: np.ndarray) -> np.ndarray:
-    """Outputs of the ONNX file: onnxruntime when installed, else onnx's reference evaluator (pure numpy)."""
+    """Outputs of the ONNX file: onnxruntime when installed, else onnx's reference evaluator (pure numpy, whose Elu
+    evaluates expm1 on both branches and so warns of an overflow that np.where then discards)."""
     try:
         import onnxruntime
     except ImportError:
         from onnx.reference import ReferenceEvaluator
 
-        return ReferenceEvaluator(str(path)).run(None, {"obs": obs})[0]
+        with np.errstate(over="ignore"):
+            return ReferenceEvaluator(str(path)).run(None, {"obs": obs})[0]
     session = onnxruntime.InferenceSession(str(path), providers=["CPUExecutionProvider"])
     return session.run(None, {"obs": obs})[0]
 
@@ -64,24 +70,25 @@ def export_onnx(actor: MLPActor, path: Path) -> None:
 
 def verify_exports(actor: MLPActor, torchscript: Path, onnx_path: Path, samples: int = 256, seed: int = 0) -> dict:
     """Max |difference| of both exports from the actor on random observations (and batch size 1); raises when
-    the ONNX graph fails onnx.checker or a difference exceeds TOLERANCE."""
+    the ONNX graph fails onnx.checker or an output differs by more than ATOL + RTOL max |torch|."""
     import onnx
 
     onnx.checker.check_model(onnx.load(str(onnx_path)), full_check=True)
     gen = torch.Generator().manual_seed(seed)
     obs = torch.randn(samples, actor.obs_dim, generator=gen) * 2.0
     with torch.no_grad():
-        expected = actor.cpu()(obs)
+        expected = actor.cpu()(obs).numpy()
         scripted = torch.jit.load(str(torchscript), map_location="cpu")
-        diffs = {
-            "torchscript": float((scripted(obs) - expected).abs().max()),
-            "onnx": float(np.abs(_run_onnx(onnx_path, obs.numpy()) - expected.numpy()).max()),
-            "onnx_batch_1": float(np.abs(_run_onnx(onnx_path, obs[:1].numpy()) - expected[:1].numpy()).max()),
-        }
-    bad = {k: v for k, v in diffs.items() if not v <= TOLERANCE}
+        outputs = {"torchscript": (scripted(obs).numpy(), expected),
+                   "onnx": (_run_onnx(onnx_path, obs.numpy()), expected),
+                   "onnx_batch_1": (_run_onnx(onnx_path, obs[:1].numpy()), expected[:1])}
+    diffs = {k: float(np.abs(got - want).max()) for k, (got, want) in outputs.items()}
+    bound = ATOL + RTOL * float(np.abs(expected).max())
+    bad = {k: v for k, v in diffs.items() if not v <= bound}
     if bad:
-        raise RuntimeError(f"exported policy differs from the torch actor by more than {TOLERANCE}: {bad}")
-    return {"samples": samples, "tolerance": TOLERANCE, "max_abs_diff": diffs}
+        raise RuntimeError(f"exported policy differs from the torch actor by more than {bound:.3g} ({ATOL} + {RTOL} "
+                           f"x the largest output): {bad}")
+    return {"samples": samples, "atol": ATOL, "rtol": RTOL, "bound": bound, "max_abs_diff": diffs}
 
 
 def _training_config(checkpoint: Path) -> tuple[LowLevelEnvConfig, str]:
@@ -154,9 +161,14 @@ def export_low(checkpoint: str | os.PathLike, out_dir: str | os.PathLike, name: 
     actor = actor_from_state_dict(ckpt["actor_state_dict"], str(checkpoint), aliengo.NUM_JOINTS)
     out_dir.mkdir(parents=True, exist_ok=True)
     files = {"torchscript": f"{name}.pt", "onnx": f"{name}.onnx"}
-    export_torchscript(actor, out_dir / files["torchscript"])
-    export_onnx(actor, out_dir / files["onnx"])
-    verification = verify_exports(actor, out_dir / files["torchscript"], out_dir / files["onnx"])
-    result = contract(checkpoint, ckpt.get("iter"), files, verification)
+    # written and verified beside out_dir's files first, so a failed export leaves an earlier one as it was
+    with tempfile.TemporaryDirectory(dir=out_dir, prefix=f".{name}.export.") as staging:
+        staged = {kind: Path(staging) / file for kind, file in files.items()}
+        export_torchscript(actor, staged["torchscript"])
+        export_onnx(actor, staged["onnx"])
+        verification = verify_exports(actor, staged["torchscript"], staged["onnx"])
+        result = contract(checkpoint, ckpt.get("iter"), files, verification)
+        for kind, file in files.items():
+            os.replace(staged[kind], out_dir / file)
     write_json(out_dir / f"{name}.json", result)
     return result

@@ -10,7 +10,8 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from consjump.export import TOLERANCE, _training_config, contract, export_low
+from consjump import export
+from consjump.export import ATOL, RTOL, _training_config, contract, export_low
 from consjump.low_cli import add_export_low_args, run_export_low
 from consjump.policy import load_low_level_policy, load_policy
 from consjump.scenes import aliengo
@@ -75,7 +76,8 @@ def test_export_writes_torchscript_onnx_and_contract(exported):
     layout = c["observation"]
     assert [e["name"] for e in layout][-1] == "command" and layout[-1]["stop"] == 45
     assert all(a["stop"] == b["start"] for a, b in zip(layout, layout[1:]))
-    assert max(c["verification"]["max_abs_diff"].values()) <= TOLERANCE
+    assert max(c["verification"]["max_abs_diff"].values()) <= ATOL  # an untrained actor's outputs are small
+    assert (c["verification"]["atol"], c["verification"]["rtol"]) == (ATOL, RTOL)
     assert c["checkpoint"]["iteration"] == 0 and len(c["checkpoint"]["sha256"]) == 64
 
 
@@ -93,6 +95,42 @@ def test_exports_reproduce_the_torch_actor(checkpoint, exported):
     again = load_low_level_policy(exported / "policy.pt")
     with torch.no_grad():
         assert (again(obs) - expected).abs().max() <= 1e-5
+
+
+def test_an_actor_with_large_outputs_exports_within_the_relative_bound(tmp_path):
+    """A trained actor's outputs reach ~20, where float32 sums of ONNX and torch differ by more than ATOL (the
+    shipped low level's did); scaled 1000x, this one's differ by far more, but not by more than float32 rounding
+    of outputs that size, which the check accepts."""
+    model = rsl_rl_actor()
+    with torch.no_grad():
+        last = [m for m in model.modules() if isinstance(m, torch.nn.Linear)][-1]
+        last.weight.mul_(1000.0)
+        last.bias.mul_(1000.0)
+    torch.save({"actor_state_dict": model.state_dict(), "iter": 5, "infos": None}, tmp_path / "model_5.pt")
+    c = export_low(tmp_path / "model_5.pt", tmp_path / "out")
+    obs = torch.randn(256, 45, generator=torch.Generator().manual_seed(1)) * 2
+    expected = rsl_rl_mean_action(model, obs).numpy()
+    got = ReferenceEvaluator(str(tmp_path / "out" / "policy.onnx")).run(None, {"obs": obs.numpy()})[0]
+    scale = np.abs(expected).max()
+    assert scale > 500 and np.abs(got - expected).max() > ATOL  # an absolute bound alone would refuse it
+    assert np.abs(got - expected).max() <= ATOL + RTOL * scale
+    assert c["verification"]["bound"] > ATOL + RTOL * 500  # the export's own batch: outputs that size too
+    assert c["checkpoint"]["iteration"] == 5
+
+
+def test_a_failed_export_leaves_the_earlier_one_as_it_was(tmp_path, checkpoint, monkeypatch):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "policy.pt").write_bytes(b"earlier export")
+
+    def differs(*args, **kwargs):
+        raise RuntimeError("exported policy differs from the torch actor")
+
+    monkeypatch.setattr(export, "verify_exports", differs)
+    with pytest.raises(RuntimeError, match="differs"):
+        export_low(checkpoint[0], out)
+    assert [p.name for p in out.iterdir()] == ["policy.pt"]  # no .onnx, no contract, no staging folder left
+    assert (out / "policy.pt").read_bytes() == b"earlier export"
 
 
 def test_mismatched_observation_size_fails_clearly(tmp_path):
