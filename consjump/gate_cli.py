@@ -34,8 +34,9 @@ def add_train_high_args(p: argparse.ArgumentParser) -> None:
     from consjump.training.high_level import LOG_ROOT
     from consjump.training.runs import add_common_train_args
 
-    p.add_argument("--low", required=True, metavar="CHECKPOINT",
-                   help="frozen low level: rsl_rl model_<it>.pt or a TorchScript export")
+    p.add_argument("--low", default=None, metavar="CHECKPOINT",
+                   help="frozen low level: rsl_rl model_<it>.pt or a TorchScript export (a resume may leave it out: "
+                        "then the low level its checkpoint was trained over, as its config records it)")
     add_common_train_args(p, LOG_ROOT, _SET_HELP)
     p.add_argument("--symmetry", choices=("off", "augment", "mirror-loss"), default="off",
                    help="the task's left-right symmetry (consjump.training.symmetry): mirrored samples in every "
@@ -54,10 +55,15 @@ def run_train_high(args) -> int:
     if (code := launch_ranks(args)) is not None:
         return code
     resume_from = resume_checkpoint(args)
+    low = args.low or (resume_from and recorded_low(resume_from))
+    if not low:
+        raise ValueError("train high: --low CHECKPOINT is required" + (
+            f" ({resume_from} has no config.json or training_config.json beside it that records low_checkpoint)"
+            if resume_from else " (or resume with --checkpoint from a run that records its low level)"))
     cfg = _env_cfg(args, args.num_envs, resume_from)  # a resumed policy's outputs keep the commands they meant
     runner_cfg = runner_cfg_from_args(high_runner_cfg(), args)
     runner_cfg["algorithm"]["symmetry_cfg"] = symmetry_cfg(args.symmetry, args.mirror_loss_coeff)
-    run_dir = train_high(args.low, cfg, runner_cfg, args.max_iterations, log_root=args.log_root,
+    run_dir = train_high(low, cfg, runner_cfg, args.max_iterations, log_root=args.log_root,
                          run_name=args.run_name, resume_from=resume_from,
                          action_std=args.reset_action_std, fresh_critic=args.fresh_critic,
                          critic_warmup=args.critic_warmup)
@@ -90,24 +96,26 @@ def add_eval_gate_args(p: argparse.ArgumentParser) -> None:
     _add_set(p)
 
 
-def resolve_low_checkpoint(checkpoint: str, low: str | None) -> str:
-    """--low if given; else the low level the high level was trained over, as recorded (`low_checkpoint`) by its
-    run's config.json or a shipped policy's training_config.json beside CHECKPOINT; else the shipped low level.
-    A relative recorded path is relative to that file's folder, so a shipped gate policy carries its frozen low
-    level beside it: a gate policy is only as good as the low level it was trained over."""
-    from consjump.demo import DEFAULT_LOW
+def recorded_low(checkpoint: str) -> str | None:
+    """The low level a high level was trained over, as recorded (`low_checkpoint`) by its run's config.json or a
+    shipped policy's training_config.json beside CHECKPOINT (None if neither records one). A relative recorded path
+    is relative to that file's folder, so a shipped gate policy carries its frozen low level beside it: a gate
+    policy is only as good as the low level it was trained over."""
     from consjump.training.runs import config_beside, recorded_low_checkpoint
 
-    if low is not None:
-        return low
     config, training = config_beside(checkpoint)
     path = recorded_low_checkpoint(config, training)
-    if path is None:
-        return str(DEFAULT_LOW)
-    if not os.path.isfile(path):
+    if path is not None and not os.path.isfile(path):
         raise FileNotFoundError(f"{config}: low_checkpoint {training['low_checkpoint']!r} not found at {path} "
                                 "(pass --low CHECKPOINT)")
     return path
+
+
+def resolve_low_checkpoint(checkpoint: str, low: str | None) -> str:
+    """--low if given; else the recorded low level (recorded_low); else the shipped low level."""
+    from consjump.demo import DEFAULT_LOW
+
+    return low if low is not None else recorded_low(checkpoint) or str(DEFAULT_LOW)
 
 
 def run_eval_gate(args) -> int:

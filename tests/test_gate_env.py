@@ -348,17 +348,23 @@ def test_cli_train_high_resumes_with_the_command_mapping_the_checkpoint_was_trai
     cfg.actions.offset, cfg.decimation = (1.4, 0.0), 4
     run = train_high(str(low_ckpt), cfg, tiny_runner_cfg(), 1, log_root=str(tmp_path), run_name="m")
 
-    def resumed_env(name, *more):
+    def resumed_config(name, *more):
         root = tmp_path / name
-        args = _parser().parse_args(["train-high", "--low", str(low_ckpt), "--checkpoint",
-                                     os.path.join(run, "model_0.pt"), "--num-envs", "2", "--max-iterations", "1",
-                                     "--runner-set", "num_steps_per_env=4", "--log-root", str(root), *more])
+        args = _parser().parse_args(["train-high", "--checkpoint", os.path.join(run, "model_0.pt"),
+                                     "--num-envs", "2", "--max-iterations", "1", "--runner-set",
+                                     "num_steps_per_env=4", "--log-root", str(root), *more])
         assert args.func(args) == 0
         (folder,) = os.listdir(root)
-        return json.load(open(root / folder / "config.json"))["env"]
+        return json.load(open(root / folder / "config.json"))
+
+    def resumed_env(name, *more):
+        return resumed_config(name, "--low", str(low_ckpt), *more)["env"]
 
     recorded = resumed_env("plain")
     assert recorded["actions"]["offset"] == [1.4, 0.0] and recorded["decimation"] == 4
+    # without --low a resume goes on over the low level the checkpoint's run recorded
+    assert resumed_config("own_low")["low_checkpoint"] == json.load(open(os.path.join(run, "config.json")))[
+        "low_checkpoint"] == str(low_ckpt)
     overridden = resumed_env("set", "--set", "actions.offset=(1.3,0.0)")
     assert overridden["actions"]["offset"] == [1.3, 0.0] and overridden["decimation"] == 4
 
@@ -427,6 +433,10 @@ def test_cli_train_high_with_missing_low_checkpoint(tmp_path):
     with pytest.raises(FileNotFoundError, match="missing.pt"):
         args.func(args)
     assert not os.listdir(tmp_path)  # no run folder for a run that never started
+    args = _parser().parse_args(["train-high", "--log-root", str(tmp_path)])
+    with pytest.raises(ValueError, match="--low CHECKPOINT is required"):
+        args.func(args)
+    assert not os.listdir(tmp_path)
 
 
 def test_cli_demo_names_the_missing_shipped_policy(tmp_path, low_ckpt):
