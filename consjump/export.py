@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from consjump.atomic import atomic_path, write_json
+from consjump.atomic import write_json
 from consjump.config import LowLevelEnvConfig
 from consjump.kernels.observations import POLICY_DIM
 from consjump.policy import MLPActor, actor_from_state_dict, is_torchscript
@@ -54,18 +54,17 @@ def _run_onnx(path: Path, obs: np.ndarray) -> np.ndarray:
 
 
 def export_torchscript(actor: MLPActor, path: Path) -> None:
-    with atomic_path(path) as tmp:
-        torch.jit.script(actor).save(str(tmp))
+    """Written in place: export_low writes into a staging folder it moves into place only once verified."""
+    torch.jit.script(actor).save(str(path))
 
 
 def export_onnx(actor: MLPActor, path: Path) -> None:
-    """Dynamo export with a dynamic batch axis, weights inside the one file."""
+    """Dynamo export with a dynamic batch axis, weights inside the one file (written in place, as above)."""
     example = torch.zeros(2, actor.obs_dim)
     program = torch.onnx.export(actor, (example,), input_names=["obs"], output_names=["actions"],
                                 opset_version=ONNX_OPSET, dynamic_shapes={"obs": {0: torch.export.Dim("batch")}},
                                 dynamo=True, verbose=False)
-    with atomic_path(path) as tmp:
-        program.save(str(tmp), external_data=False)
+    program.save(str(path), external_data=False)
 
 
 def verify_exports(actor: MLPActor, torchscript: Path, onnx_path: Path, samples: int = 256, seed: int = 0) -> dict:
@@ -167,8 +166,8 @@ def export_low(checkpoint: str | os.PathLike, out_dir: str | os.PathLike, name: 
         export_torchscript(actor, staged["torchscript"])
         export_onnx(actor, staged["onnx"])
         verification = verify_exports(actor, staged["torchscript"], staged["onnx"])
-        result = contract(checkpoint, ckpt.get("iter"), files, verification)
         for kind, file in files.items():
             os.replace(staged[kind], out_dir / file)
+    result = contract(checkpoint, ckpt.get("iter"), files, verification)
     write_json(out_dir / f"{name}.json", result)
     return result
