@@ -5,6 +5,8 @@ CLI pieces, and bad input."""
 import argparse
 import json
 import os
+import shutil
+import warnings
 
 import numpy as np
 import pytest
@@ -338,6 +340,15 @@ def test_eval_env_takes_the_command_mapping_the_policy_was_trained_with(low_ckpt
                                                                                     (-1.57, 1.57))
     assert restored.decimation == 4 and restored.low.sim.num_envs == 3 and not restored.gate_distance_obs
     assert gate_env_config(3, "cpu", 7).actions.offset == (1.2, 0.0)  # no policy: the defaults
+    # copied away from its run folder, it gets the defaults, and a warning that names the file
+    alone = tmp_path / "alone" / "model_0.pt"
+    alone.parent.mkdir()
+    shutil.copy(os.path.join(run, "model_0.pt"), alone)
+    with pytest.warns(UserWarning, match=r"alone/model_0.pt: no config.json or training_config.json beside it"):
+        assert gate_env_config(3, "cpu", 7, str(alone)).actions.offset == (1.2, 0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        gate_env_config(3, "cpu", 7, os.path.join(run, "model_0.pt"))
 
 
 def test_cli_train_high_resumes_with_the_command_mapping_the_checkpoint_was_trained_with(low_ckpt, tmp_path):

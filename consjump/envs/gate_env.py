@@ -7,6 +7,7 @@ from __future__ import annotations
 import copy
 import math
 import os
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -130,10 +131,17 @@ def restore_policy_interface(cfg: GateEnvConfig, checkpoint: str | os.PathLike) 
     """Set what a trained gate policy's inputs and outputs mean from the run config beside it: the gate distance in
     o_H, the action limits and offset that turn its outputs into commands, and the low-level steps per action. An
     env of defaults would otherwise feed the low level other commands than the policy learned to give. Where none
-    is recorded (a TorchScript file alone, whose input size then tells) the defaults stay: SPEC's o_H."""
-    from consjump.training.runs import config_beside
+    is recorded (a TorchScript file alone, whose input size then tells) the defaults stay: SPEC's o_H, with a warning,
+    since a checkpoint copied away from its run folder would otherwise run under other commands unnoticed (TRAINING.md,
+    session 48)."""
+    from consjump.training.runs import RUN_CONFIG_NAMES, config_beside
 
-    _, recorded = config_beside(checkpoint)
+    path, recorded = config_beside(checkpoint)
+    if path is None:
+        warnings.warn(f"{checkpoint}: no {' or '.join(RUN_CONFIG_NAMES)} beside it, so the gate env takes the default "
+                      f"command mapping (action offset {cfg.actions.offset}, v_x {cfg.actions.v_x}, w_z "
+                      f"{cfg.actions.w_z}, decimation {cfg.decimation}); copy its run's config.json beside it if it "
+                      "was trained with others", stacklevel=2)
     env = recorded.get("env", {})
     cfg.gate_distance_obs = bool(env.get("gate_distance_obs", False))
     if "actions" in env:
