@@ -4,11 +4,9 @@ r = ratio_task * (sum of task terms) + ratio_reg * (sum of regularisation terms)
 by the trainer (training.amp), because the discriminator lives in torch.
 """
 
-import math
-
 import warp as wp
 
-from consjump.kernels.frames import base_ang_vel_world, base_lin_vel_world, base_pos, base_quat, joint_pos, joint_vel
+from consjump.kernels.frames import base_ang_vel_world, base_lin_vel_world, base_pos, base_quat, joint_vel
 
 TASK = 0
 REGULARISATION = 1
@@ -18,7 +16,6 @@ TERMS = (
     ("track_ang_vel_z", TASK, 0.5),  # exp(-4 (w_cmd_z - w_z)^2)
     ("feet_air_height", TASK, 2.4),  # m_air * sum_i h_foot_i * ramp(commanded v_x) [* track_lin_vel_xy's kernel]
     ("flight_base_height", TASK, 0.0),  # m_air * max(z_base - floor, 0) * ramp(commanded v_x) [* track_lin's kernel]
-    ("flight_rear_tuck", TASK, 0.0),  # m_air * mean rear-calf tuck in [0, 1] * ramp(commanded v_x) [* track_lin's]
     ("gait_pace", TASK, 0.5),  # (lateral - diagonal contact agreement) * (1 - ramp(commanded v_x)), v_x command > 0
     ("torques", REGULARISATION, -1.0e-5),  # ||tau||^2
     ("action_rate", REGULARISATION, -0.01),  # ||a_t - a_{t-1}||^2
@@ -30,13 +27,6 @@ TERMS = (
 # can only be bought at take-off, and the term's sum over one flight grows with the flight's length and apex. With
 # floor = 0 a flight's pay is nearly its length times the take-off height, so two short hops earn what one long leap
 # does; a floor near the take-off height pays the rise above it, which grows with the square of the flight's length.
-# flight_rear_tuck is not SPEC's either (weight 0 is SPEC's reward): the shipped pair's rear feet cross the gate plane
-# on the ground beneath the lower bar, calves at ~-113 deg, where the dog jumps fold them past -145 deg and the
-# paper's robot past -140 deg to dodge the lower edge (TRAINING.md, session 49). The low level cannot see the gate, so
-# the term pays the fold in every flight: 0 at the nominal calf angle, 1 at TUCKED_CALF and beyond, mean of RL / RR.
-NOMINAL_CALF = -1.5  # rad, scenes.aliengo.NOMINAL_Q's calves
-TUCKED_CALF = -math.radians(140.0)
-REAR_CALF_JOINTS = wp.constant(wp.vec2i(8, 11))  # RL, RR calf in scenes.aliengo.JOINT_NAMES
 TERM_NAMES = tuple(t[0] for t in TERMS)
 NUM_TERMS = wp.constant(len(TERMS))
 
@@ -50,16 +40,6 @@ def air_command_ramp(v_cmd: float, lo: float, hi: float) -> float:
     if v_cmd <= lo:
         return 0.0
     return (v_cmd - lo) / (hi - lo)
-
-
-@wp.func
-def rear_calf_tuck(joint_q: wp.array(dtype=float), w: int) -> float:
-    """Mean over the rear calves of (NOMINAL_CALF - q) / (NOMINAL_CALF - TUCKED_CALF), clamped to [0, 1]."""
-    tuck = float(0.0)
-    for k in range(2):
-        q = joint_pos(joint_q, w, REAR_CALF_JOINTS[k])
-        tuck += wp.clamp((NOMINAL_CALF - q) / (NOMINAL_CALF - TUCKED_CALF), 0.0, 1.0)
-    return 0.5 * tuck
 
 
 @wp.func
@@ -131,7 +111,6 @@ def low_level_rewards(
         wp.exp(-tracking_sharpness * ez * ez),
         flight * heights,
         flight * wp.max(base_pos(joint_q, w)[2] - flight_floor, 0.0),
-        flight * rear_calf_tuck(joint_q, w),
         pace,
         tau2,
         rate2,

@@ -185,7 +185,6 @@ def test_amp_state_matches_numpy(rng):
 @pytest.mark.parametrize("gated", [0, 1])
 def test_low_level_rewards_term_by_term(rng, gated, floor):
     q, qd = random_states(rng, N)
-    q[:, [15, 18]] = rng.uniform(-2.9, -1.2, (N, 2))  # rear calves on both sides of flight_rear_tuck's ramp
     qd_prev = rng.normal(size=(N, 12)).astype(np.float32)
     cmd = rng.uniform(-1, 2.6, (N, 3)).astype(np.float32)
     cmd[:5, 0] = 0.0  # turning in place: no gait_pace
@@ -211,14 +210,11 @@ def test_low_level_rewards_term_by_term(rng, gated, floor):
     fast = np.clip((cmd[:, 0] - ramp_lo) / (ramp_hi - ramp_lo), 0.0, 1.0)
     fl, fr, rl, rr = contact.T
     pace = ((fl == rl).astype(float) + (fr == rr) - (fl == rr) - (fr == rl)) / 2 * (1 - fast) * (cmd[:, 0] > 0)
-    rear_tuck = np.clip((-1.5 - q[:, [15, 18]]) / (-1.5 + np.radians(140)), 0, 1).mean(1)  # 0 nominal, 1 at 140 deg
-    assert 0 < np.mean(rear_tuck == 0) < 1 and 0 < np.mean(rear_tuck == 1) < 1
     raw = np.stack([
         track_lin,
         np.exp(-4 * (cmd[:, 2] - om[:, 2]) ** 2),
         air * h.sum(1) * fast * (track_lin if gated else 1),
         air * np.maximum(q[:, 2] - floor, 0) * fast * (track_lin if gated else 1),
-        air * rear_tuck * fast * (track_lin if gated else 1),
         pace,
         (tau ** 2).sum(1),
         ((a - a_prev) ** 2).sum(1),
@@ -231,10 +227,8 @@ def test_low_level_rewards_term_by_term(rng, gated, floor):
     np.testing.assert_allclose(rew.numpy(), ref_r, rtol=2e-4, atol=1e-5)
     np.testing.assert_allclose(sums.numpy(), 1.0 + ref_terms, rtol=2e-4, atol=1e-5)
     assert rewards.TERM_NAMES == ("track_lin_vel_xy", "track_ang_vel_z", "feet_air_height", "flight_base_height",
-                                  "flight_rear_tuck", "gait_pace", "torques", "action_rate", "joint_acc")
-    assert list(groups) == [rewards.TASK] * 6 + [rewards.REGULARISATION] * 3
-    assert rewards.NOMINAL_CALF == aliengo.NOMINAL_Q[8] == aliengo.NOMINAL_Q[11]
-    assert [aliengo.JOINT_NAMES[j] for j in (8, 11)] == ["RL_calf_joint", "RR_calf_joint"]
+                                  "gait_pace", "torques", "action_rate", "joint_acc")
+    assert list(groups) == [rewards.TASK] * 5 + [rewards.REGULARISATION] * 3
 
 
 def test_gait_pace_scores_canonical_gaits():
