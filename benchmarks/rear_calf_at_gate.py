@@ -7,7 +7,8 @@ usage: python benchmarks/rear_calf_at_gate.py [CHECKPOINT] [--low LOW] [--episod
 the `random` suite, seed 0, as `consjump eval gate --suite random`). Sampled once per low-level step, in each world's
 first episode. A foot is "over the bar" while its centre is within the bar's thickness plus the foot radius of the
 gate plane. Per outcome and lower-bar height, it prints the calves' most folded angle while their foot is over the
-bar, and the feet's least height above the bar's top there (negative: the foot is in the bar or against its face).
+bar, and the feet's least height above the bar's top there (negative: the foot is in the bar or against its face),
+and the rear calves' most folded angle in any flight (all four feet off the ground).
 Each --clips folder's clips (.txt in the AMP_for_hardware format, or .npz) get their most folded calf angles."""
 
 from __future__ import annotations
@@ -43,12 +44,15 @@ class CalfOverBar:
         self.ended = np.zeros(n, dtype=bool)
         self.fold = np.full((n, 2), np.nan)  # rad, front, rear
         self.height = np.full((n, 2), np.nan)  # m
+        self.flight_fold = np.full(n, np.nan)  # rad, most folded rear calf with all four feet off the ground
 
     def inner_step(self, env: GateEnv, k: int) -> None:
         q = wp.to_torch(env.sim.state_0.joint_q).view(env.num_envs, -1)[:, 7:].numpy()
         feet = env.sim.foot_pos_world.numpy()  # (N, 4, 3)
         gate = env.gate_t.numpy()
         bar_top = gate[:, GATE_Z] - 0.5 * gate[:, GATE_L_IN]
+        air = (env.sim.all_feet_air.numpy() != 0.0) & ~self.ended
+        self.flight_fold[air] = np.fmin(self.flight_fold[air], q[air][:, REAR_CALVES].min(1))
         near = 0.5 * gate[:, GATE_THICKNESS] + aliengo.FOOT_RADIUS
         for end, (calves, legs) in enumerate(((FRONT_CALVES, [0, 1]), (REAR_CALVES, [2, 3]))):
             for calf, leg in zip(calves, legs):
@@ -124,6 +128,7 @@ def main() -> None:
             for end, name in enumerate(("front", "rear")):
                 print(f"  {name} calf fold    {summary(np.degrees(probe.fold[sel, end]))}")
                 print(f"  {name} foot height  {summary(100.0 * probe.height[sel, end])}")
+            print(f"  rear calf fold in any flight  {summary(np.degrees(probe.flight_fold[sel]))}")
             rear = np.degrees(probe.fold[sel, 1])
             rear = rear[np.isfinite(rear)]
             if len(rear):
