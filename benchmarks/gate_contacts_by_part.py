@@ -46,16 +46,47 @@ def robot_part_names(env: GateEnv) -> np.ndarray:
     return np.array(names)
 
 
-class ContactTally:
-    """Per world of the first episode: the set of steps at which each (part, bar) pair was in contact."""
+class FirstEpisodeProbe:
+    """What a probe of probe_random_gates shares: `ended` marks the worlds whose first episode is over, so that
+    inner_step(env, k), called after every low-level step, records only first episodes."""
 
     def __init__(self, env: GateEnv):
         self.env = env
+        self.ended = np.zeros(env.num_envs, dtype=bool)
+
+    def after_step(self) -> None:
+        self.ended |= self.env.done_t.bool().cpu().numpy()
+
+
+def probe_random_gates(checkpoint: str, low: str | None, episodes: int, seed: int, make_probe):
+    """Run the gate policy `checkpoint` over its low level (--low, else the one its run recorded) on the CPU, once
+    through `episodes` gates of the `random` suite (seed), with the probe make_probe(env) attached. Returns the
+    probe, the suite, each episode's statistics by name (STAT_NAMES, plus "success") and the low level's path."""
+    cfg = gate_env_config(episodes, "cpu", seed, checkpoint)
+    high = load_high_level_policy(checkpoint, device="cpu", gate_distance_obs=cfg.gate_distance_obs)
+    low_path = resolve_low_checkpoint(checkpoint, low)
+    env = GateEnv(cfg, load_low_level_policy(low_path, device="cpu"))
+    spec = build_suite("random", cfg.low.gate, episodes, seed)
+    obs = env.reset_with_gates(torch.from_numpy(spec.gates))
+    env.set_gate_shift(torch.from_numpy(spec.trigger_distance), torch.from_numpy(spec.shift_y))
+    probe = make_probe(env)
+    env.on_inner_step = probe.inner_step
+    with wp.ScopedDevice("cpu"):
+        stats, _ = first_episodes(env, high, obs, probe.after_step)
+    col = {name: stats[:, i].numpy() for i, name in enumerate(STAT_NAMES)}
+    col["success"] = succeeded(col["passed"], col["fell"], col["timeout"]) == 1.0
+    return probe, spec, col, low_path
+
+
+class ContactTally(FirstEpisodeProbe):
+    """Per world of the first episode: the set of steps at which each (part, bar) pair was in contact."""
+
+    def __init__(self, env: GateEnv):
+        super().__init__(env)
         self.part = robot_part_names(env)
         self.kind = env.sim.layout.shape_kind
         self.world = env.sim.model.shape_world.numpy()
         self.gate_start = env.sim.layout.gate_shape_start
-        self.ended = np.zeros(env.num_envs, dtype=bool)
         self.steps = [collections.Counter() for _ in range(env.num_envs)]
 
     def inner_step(self, env: GateEnv, k: int) -> None:
@@ -82,9 +113,6 @@ class ContactTally:
         for w, part, bar in seen:
             self.steps[w][(part, bar)] += 1
 
-    def after_step(self) -> None:
-        self.ended |= self.env.done_t.bool().cpu().numpy()
-
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -97,20 +125,8 @@ def main() -> None:
     if args.episodes != args.num_envs:
         raise SystemExit("--episodes must equal --num-envs: the tally follows one batch of first episodes")
 
-    cfg = gate_env_config(args.num_envs, "cpu", args.seed, args.checkpoint)
-    high = load_high_level_policy(args.checkpoint, device="cpu", gate_distance_obs=cfg.gate_distance_obs)
-    low_path = resolve_low_checkpoint(args.checkpoint, args.low)
-    env = GateEnv(cfg, load_low_level_policy(low_path, device="cpu"))
-    spec = build_suite("random", cfg.low.gate, args.episodes, args.seed)
-    obs = env.reset_with_gates(torch.from_numpy(spec.gates))
-    env.set_gate_shift(torch.from_numpy(spec.trigger_distance), torch.from_numpy(spec.shift_y))
-    tally = ContactTally(env)
-    env.on_inner_step = tally.inner_step
-    with wp.ScopedDevice("cpu"):
-        stats, finished = first_episodes(env, high, obs, tally.after_step)
-    col = {name: stats[:, i].numpy() for i, name in enumerate(STAT_NAMES)}
-    success = succeeded(col["passed"], col["fell"], col["timeout"]) == 1.0
-    outcome = np.where(success, "success", np.where(col["fell"] == 1.0,
+    tally, _, col, low_path = probe_random_gates(args.checkpoint, args.low, args.episodes, args.seed, ContactTally)
+    outcome = np.where(col["success"], "success", np.where(col["fell"] == 1.0,
                        np.where(col["passed"] == 1.0, "fell after passing", "fell before passing"), "other"))
 
     print(f"high {args.checkpoint}\nlow {low_path}\n{args.episodes} random gates, seed {args.seed}")

@@ -17,16 +17,14 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-import torch
 import warp as wp
 
-from consjump.envs.gate_env import GateEnv, gate_env_config, load_high_level_policy, succeeded
-from consjump.evaluation.gate_suites import STAT_NAMES, build_suite, first_episodes
-from consjump.gate_cli import resolve_low_checkpoint
+from consjump.envs.gate_env import GateEnv
 from consjump.motions.clip import load_clip
 from consjump.motions.importers import import_file
-from consjump.policy import load_low_level_policy
 from consjump.scenes import aliengo
+
+from gate_contacts_by_part import FirstEpisodeProbe, probe_random_gates  # benchmarks/, beside this file
 
 REPO = Path(__file__).resolve().parents[1]
 FRONT_CALVES, REAR_CALVES = [2, 5], [8, 11]  # joint indices in aliengo.JOINT_NAMES (FL, FR, RL, RR)
@@ -34,14 +32,13 @@ HIGH_BAR = 0.25  # m, the lower bar's top from which session 48 found the misses
 GATE_X, GATE_Z, GATE_L_IN, GATE_THICKNESS = 0, 2, 4, 5  # columns of a gate row
 
 
-class CalfOverBar:
+class CalfOverBar(FirstEpisodeProbe):
     """Per world of the first episode: the most folded front / rear calf angle and the least front / rear foot
     height above the lower bar's top, over the low-level steps with that foot over the bar."""
 
     def __init__(self, env: GateEnv):
-        self.env = env
+        super().__init__(env)
         n = env.num_envs
-        self.ended = np.zeros(n, dtype=bool)
         self.fold = np.full((n, 2), np.nan)  # rad, front, rear
         self.height = np.full((n, 2), np.nan)  # m
         self.flight_fold = np.full(n, np.nan)  # rad, most folded rear calf with all four feet off the ground
@@ -62,9 +59,6 @@ class CalfOverBar:
                 height = feet[:, leg, 2] - aliengo.FOOT_RADIUS - bar_top
                 self.fold[over, end] = np.fmin(self.fold[over, end], q[over, calf])
                 self.height[over, end] = np.fmin(self.height[over, end], height[over])
-
-    def after_step(self) -> None:
-        self.ended |= self.env.done_t.bool().cpu().numpy()
 
 
 def clip_folds(folder: Path) -> list[tuple[str, float, float]]:
@@ -101,19 +95,8 @@ def main() -> None:
         if not folder.is_dir():
             raise SystemExit(f"--clips {folder}: not a folder")
 
-    cfg = gate_env_config(args.episodes, "cpu", args.seed, args.checkpoint)
-    high = load_high_level_policy(args.checkpoint, device="cpu", gate_distance_obs=cfg.gate_distance_obs)
-    low_path = resolve_low_checkpoint(args.checkpoint, args.low)
-    env = GateEnv(cfg, load_low_level_policy(low_path, device="cpu"))
-    spec = build_suite("random", cfg.low.gate, args.episodes, args.seed)
-    obs = env.reset_with_gates(torch.from_numpy(spec.gates))
-    env.set_gate_shift(torch.from_numpy(spec.trigger_distance), torch.from_numpy(spec.shift_y))
-    probe = CalfOverBar(env)
-    env.on_inner_step = probe.inner_step
-    with wp.ScopedDevice("cpu"):
-        stats, _ = first_episodes(env, high, obs, probe.after_step)
-    col = {name: stats[:, i].numpy() for i, name in enumerate(STAT_NAMES)}
-    success = succeeded(col["passed"], col["fell"], col["timeout"]) == 1.0
+    probe, spec, col, low_path = probe_random_gates(args.checkpoint, args.low, args.episodes, args.seed, CalfOverBar)
+    success = col["success"]
     fell_after = (col["fell"] == 1.0) & (col["passed"] == 1.0)
     bar_top = spec.gates[:, GATE_Z] - 0.5 * spec.gates[:, GATE_L_IN]
 
