@@ -58,6 +58,17 @@ class FirstEpisodeProbe:
         self.ended |= self.env.done_t.bool().cpu().numpy()
 
 
+def probe_arguments(doc: str) -> argparse.ArgumentParser:
+    """The command line every random-gate probe takes: the gate policy (default the shipped one), --low (default the
+    low level its run recorded), --episodes and --seed of the `random` suite."""
+    p = argparse.ArgumentParser(description=doc.split("\n\n")[0])
+    p.add_argument("checkpoint", nargs="?", default=str(REPO / "checkpoints" / "high" / "policy.pt"))
+    p.add_argument("--low", default=None)
+    p.add_argument("--episodes", type=int, default=200)
+    p.add_argument("--seed", type=int, default=0)
+    return p
+
+
 def probe_random_gates(checkpoint: str, low: str | None, episodes: int, seed: int, make_probe):
     """Run the gate policy `checkpoint` over its low level (--low, else the one its run recorded) on the CPU, once
     through `episodes` gates of the `random` suite (seed), with the probe make_probe(env) attached. Returns the
@@ -115,12 +126,8 @@ class ContactTally(FirstEpisodeProbe):
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("checkpoint", nargs="?", default=str(REPO / "checkpoints" / "high" / "policy.pt"))
-    p.add_argument("--low", default=None)
-    p.add_argument("--episodes", type=int, default=200)
+    p = probe_arguments(__doc__)
     p.add_argument("--num-envs", type=int, default=200)
-    p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
     if args.episodes != args.num_envs:
         raise SystemExit("--episodes must equal --num-envs: the tally follows one batch of first episodes")

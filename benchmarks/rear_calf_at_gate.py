@@ -13,7 +13,6 @@ Each --clips folder's clips (.txt in the AMP_for_hardware format, or .npz) get t
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
@@ -24,9 +23,8 @@ from consjump.motions.clip import load_clip
 from consjump.motions.importers import import_file
 from consjump.scenes import aliengo
 
-from gate_contacts_by_part import FirstEpisodeProbe, probe_random_gates  # benchmarks/, beside this file
+from gate_contacts_by_part import FirstEpisodeProbe, probe_arguments, probe_random_gates  # beside this file
 
-REPO = Path(__file__).resolve().parents[1]
 FRONT_CALVES, REAR_CALVES = [2, 5], [8, 11]  # joint indices in aliengo.JOINT_NAMES (FL, FR, RL, RR)
 HIGH_BAR = 0.25  # m, the lower bar's top from which session 48 found the misses
 GATE_X, GATE_Z, GATE_L_IN, GATE_THICKNESS = 0, 2, 4, 5  # columns of a gate row
@@ -84,11 +82,7 @@ def summary(values: np.ndarray) -> str:
 
 
 def main() -> None:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("checkpoint", nargs="?", default=str(REPO / "checkpoints" / "high" / "policy.pt"))
-    p.add_argument("--low", default=None)
-    p.add_argument("--episodes", type=int, default=200)
-    p.add_argument("--seed", type=int, default=0)
+    p = probe_arguments(__doc__)
     p.add_argument("--clips", type=Path, nargs="*", default=[], help="folders of reference clips to compare")
     args = p.parse_args()
     for folder in args.clips:

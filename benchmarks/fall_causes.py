@@ -1,0 +1,81 @@
+"""What ends a gate policy's falls: which robot parts touch the ground in the low-level step that terminates the
+episode, or a tilt past the limit with none of them down (TRAINING.md, session 50). Our fall is stricter than
+legged_gym's base-only contact (trunk, hips and thighs; config.TerminationConfig), so this says whether the falls
+after passing the gate are crashes or brushes that a base-only rule would have let the robot run on from.
+
+usage: python benchmarks/fall_causes.py [CHECKPOINT] [--low LOW] [--episodes N] [--seed S]
+(defaults: the shipped checkpoints/high/policy.pt over the low level its training_config.json names, 200 gates of
+the `random` suite, seed 0, as `consjump eval gate --suite random`). Contacts are read once per low-level step
+(the solver's contact list after the step's last substep), only in each world's first episode. Prints, for the
+falls after and before passing, how many ended on each set of parts in ground contact above the fall force."""
+
+from __future__ import annotations
+
+import collections
+
+import numpy as np
+
+from consjump.envs.gate_env import GateEnv
+from consjump.kernels import contacts as ck
+
+from gate_contacts_by_part import (FirstEpisodeProbe, probe_arguments, probe_random_gates,  # beside this file
+                                   robot_part_names)
+
+TILT = "tilt only"  # the label of a fall with no trunk, hip or thigh on the ground: roll or pitch past the limit
+
+
+class FallCause(FirstEpisodeProbe):
+    """Per world of the first episode: the parts (trunk, hips, thighs) on the ground in the step it fell."""
+
+    def __init__(self, env: GateEnv):
+        super().__init__(env)
+        self.part = robot_part_names(env)
+        kind = env.sim.layout.shape_kind
+        self.falls_on = np.isin(kind, (ck.SHAPE_TRUNK, ck.SHAPE_HIP, ck.SHAPE_THIGH))
+        self.is_ground = kind == ck.SHAPE_GROUND
+        self.world = env.sim.model.shape_world.numpy()
+        self.force = env.cfg.low.termination.fall_contact_force
+        self.cause: dict[int, tuple[str, ...]] = {}
+
+    def _parts_down(self, env: GateEnv) -> dict[int, set[str]]:
+        c = env.sim.contacts
+        count = int(c.rigid_contact_count.numpy()[0])
+        down: dict[int, set[str]] = collections.defaultdict(set)
+        if count == 0:
+            return down
+        s0 = c.rigid_contact_shape0.numpy()[:count]
+        s1 = c.rigid_contact_shape1.numpy()[:count]
+        force = np.linalg.norm(env.sim.obs_last.contact_f.numpy()[:count, :3], axis=1)
+        valid = (s0 >= 0) & (s1 >= 0) & (force > self.force)
+        s0, s1 = s0[valid], s1[valid]
+        robot = np.where(self.is_ground[s0], s1, s0)[self.is_ground[s0] ^ self.is_ground[s1]]
+        for r in robot[self.falls_on[robot]]:
+            down[int(self.world[r])].add(str(self.part[r]))
+        return down
+
+    def inner_step(self, env: GateEnv, k: int) -> None:
+        fell = (env.low.terminated.numpy() > 0) & ~self.ended
+        if not fell.any():
+            return
+        down = self._parts_down(env)
+        for w in np.flatnonzero(fell):
+            self.cause.setdefault(int(w), tuple(sorted(down.get(int(w), ()))) or (TILT,))
+
+
+def main() -> None:
+    p = probe_arguments(__doc__)
+    args = p.parse_args()
+
+    probe, _, col, low_path = probe_random_gates(args.checkpoint, args.low, args.episodes, args.seed, FallCause)
+    print(f"high {args.checkpoint}\nlow {low_path}\n{args.episodes} random gates, seed {args.seed}: "
+          f"{int(col['success'].sum())} successes")
+    for label, passed in (("after passing", 1.0), ("before passing", 0.0)):
+        worlds = np.flatnonzero((col["fell"] == 1.0) & (col["passed"] == passed))
+        print(f"\nfalls {label}: {len(worlds)}")
+        tally = collections.Counter(" + ".join(probe.cause.get(int(w), ("not seen",))) for w in worlds)
+        for cause, count in tally.most_common():
+            print(f"  {count:4d}  {cause}")
+
+
+if __name__ == "__main__":
+    main()
