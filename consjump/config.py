@@ -88,6 +88,9 @@ class RewardConfig:
     air_gated_by_tracking: bool = True
     # flight_base_height pays the base's height above this floor (m); 0 pays the whole height (kernels/rewards.py).
     flight_height_floor: float = 0.0
+    # flight_duration pays a flight's length above this floor (s), once, at its touchdown (kernels/rewards.py). Our
+    # choice: below the shipped bound's 0.31 s flights, so they earn a little and longer ones earn more per second.
+    flight_time_floor: float = 0.25
 
 
 @dataclass
@@ -124,9 +127,9 @@ class LowLevelEnvConfig:
         lo, hi = self.rewards.air_command_ramp
         if lo > hi:
             raise ValueError(f"rewards.air_command_ramp: lower end {lo} above upper end {hi}")
-        if not 0.0 <= self.rewards.flight_height_floor < float("inf"):
-            raise ValueError(f"rewards.flight_height_floor must be a finite height >= 0 m, got "
-                             f"{self.rewards.flight_height_floor}")
+        for name, unit in (("flight_height_floor", "height >= 0 m"), ("flight_time_floor", "time >= 0 s")):
+            if not 0.0 <= getattr(self.rewards, name) < float("inf"):
+                raise ValueError(f"rewards.{name} must be a finite {unit}, got {getattr(self.rewards, name)}")
         unknown = set(self.rewards.weights) - {name for name, _, _ in TERMS}
         if unknown:
             raise ValueError(f"rewards.weights: unknown terms {sorted(unknown)}")

@@ -64,6 +64,7 @@ def reset_done_worlds(
     target_new: wp.array2d(dtype=float),
     last_actions: wp.array2d(dtype=float),
     joint_qd_prev: wp.array2d(dtype=float),
+    flight_timer: wp.array(dtype=float),
     episode_length: wp.array(dtype=int),
     episode_sums: wp.array2d(dtype=float),
     episode_sums_final: wp.array2d(dtype=float),
@@ -88,6 +89,7 @@ def reset_done_worlds(
         joint_qd_prev[w, j] = init_qd[w, 6 + j]
     delay_substeps[w] = wp.randi(s, delay_lo, delay_hi + 1)
     rng[w] = s
+    flight_timer[w] = 0.0
     episode_length[w] = 0
     for i in range(episode_sums.shape[1]):
         episode_sums_final[w, i] = episode_sums[w, i]

@@ -16,6 +16,7 @@ TERMS = (
     ("track_ang_vel_z", TASK, 0.5),  # exp(-4 (w_cmd_z - w_z)^2)
     ("feet_air_height", TASK, 2.4),  # m_air * sum_i h_foot_i * ramp(commanded v_x) [* track_lin_vel_xy's kernel]
     ("flight_base_height", TASK, 0.0),  # m_air * max(z_base - floor, 0) * ramp(commanded v_x) [* track_lin's kernel]
+    ("flight_duration", TASK, 0.0),  # at touchdown: max(T_flight - floor, 0) * ramp(command v_x) [* track_lin's kernel]
     ("gait_pace", TASK, 0.5),  # (lateral - diagonal contact agreement) * (1 - ramp(commanded v_x)), v_x command > 0
     ("torques", REGULARISATION, -1.0e-5),  # ||tau||^2
     ("action_rate", REGULARISATION, -0.01),  # ||a_t - a_{t-1}||^2
@@ -27,6 +28,10 @@ TERMS = (
 # can only be bought at take-off, and the term's sum over one flight grows with the flight's length and apex. With
 # floor = 0 a flight's pay is nearly its length times the take-off height, so two short hops earn what one long leap
 # does; a floor near the take-off height pays the rise above it, which grows with the square of the flight's length.
+# flight_duration is not SPEC's either: paid once per flight, at the step that ends it, for the flight's length above a
+# floor (rewards.flight_time_floor). Each term above pays every airborne step, so a bound that flies more often earns
+# what one long leap does; above a floor near the bound's flights, fewer and longer flights earn more per second (the
+# bound's 0.31 s flights every 0.44 s against the paper's ~0.44 s ones: TRAINING.md, session 50).
 TERM_NAMES = tuple(t[0] for t in TERMS)
 NUM_TERMS = wp.constant(len(TERMS))
 
@@ -70,6 +75,8 @@ def low_level_rewards(
     air_ramp_hi: float,
     air_gated_by_tracking: int,
     flight_floor: float,
+    flight_time_floor: float,
+    flight_timer: wp.array(dtype=float),
     weights: wp.array(dtype=float),
     groups: wp.array(dtype=int),
     task_ratio: float,
@@ -99,9 +106,16 @@ def low_level_rewards(
         acc2 += acc * acc
     track_lin = wp.exp(-tracking_sharpness * (ex * ex + ey * ey))
     fast = air_command_ramp(commands[w, 0], air_ramp_lo, air_ramp_hi)
-    flight = all_feet_air[w] * fast
+    flight_paid = fast  # what a flight term pays at this command and tracking
     if air_gated_by_tracking != 0:
-        flight *= track_lin
+        flight_paid *= track_lin
+    flight = all_feet_air[w] * flight_paid
+    landed = float(0.0)  # the length above the floor of a flight that ended at this step
+    if all_feet_air[w] != 0.0:
+        flight_timer[w] = flight_timer[w] + control_dt
+    else:
+        landed = wp.max(flight_timer[w] - flight_time_floor, 0.0)
+        flight_timer[w] = 0.0
     pace = float(0.0)
     if commands[w, 0] > 0.0:
         pace = (1.0 - fast) * pace_coupling(foot_contact[w, 0], foot_contact[w, 1], foot_contact[w, 2],
@@ -111,6 +125,7 @@ def low_level_rewards(
         wp.exp(-tracking_sharpness * ez * ez),
         flight * heights,
         flight * wp.max(base_pos(joint_q, w)[2] - flight_floor, 0.0),
+        flight_paid * landed,
         pace,
         tau2,
         rate2,

@@ -51,12 +51,13 @@ def test_out_of_range_gate_sizes(field, value, message):
 
 
 @pytest.mark.parametrize("floor", [-0.1, float("inf"), float("nan")])
-def test_bad_flight_height_floor(floor):
-    cfg = apply_overrides(LowLevelEnvConfig(), ["rewards.flight_height_floor=0.5"])
-    assert cfg.rewards.flight_height_floor == 0.5
+@pytest.mark.parametrize("name, unit", [("flight_height_floor", "height"), ("flight_time_floor", "time")])
+def test_bad_flight_floor(name, unit, floor):
+    cfg = apply_overrides(LowLevelEnvConfig(), [f"rewards.{name}=0.5"])
+    assert getattr(cfg.rewards, name) == 0.5
     cfg.validate()
-    cfg.rewards.flight_height_floor = floor
-    with pytest.raises(ValueError, match="rewards.flight_height_floor must be a finite height"):
+    setattr(cfg.rewards, name, floor)
+    with pytest.raises(ValueError, match=f"rewards.{name} must be a finite {unit}"):
         cfg.validate()
 
 

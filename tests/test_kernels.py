@@ -200,10 +200,13 @@ def test_low_level_rewards_term_by_term(rng, gated, floor):
     terms = wp.zeros((N, rewards.NUM_TERMS), dtype=float, device=DEV)
     rew = wp.zeros(N, dtype=float, device=DEV)
     sums = wp.array(np.ones((N, rewards.NUM_TERMS), np.float32), dtype=float, device=DEV)
+    timer = rng.uniform(0, 0.5, N).astype(np.float32)  # s airborne before this step
+    time_floor = 0.25
+    flight_timer = arr(timer)
     wp.launch(rewards.low_level_rewards, N, [
         arr(q.ravel()), arr(qd.ravel()), arr(qd_prev), arr(cmd), arr(h), arr(contact), arr(air), arr(tau), arr(a),
-        arr(a_prev), dt, sharp, ramp_lo, ramp_hi, gated, floor, arr(weights), arr(groups, int), r_task, r_reg, terms,
-        rew, sums], device=DEV)
+        arr(a_prev), dt, sharp, ramp_lo, ramp_hi, gated, floor, time_floor, flight_timer, arr(weights),
+        arr(groups, int), r_task, r_reg, terms, rew, sums], device=DEV)
     v = rotate_inv(q[:, 3:7], qd[:, :3])
     om = rotate_inv(q[:, 3:7], qd[:, 3:6])
     track_lin = np.exp(-4 * ((cmd[:, 0] - v[:, 0]) ** 2 + (cmd[:, 1] - v[:, 1]) ** 2))
@@ -215,6 +218,7 @@ def test_low_level_rewards_term_by_term(rng, gated, floor):
         np.exp(-4 * (cmd[:, 2] - om[:, 2]) ** 2),
         air * h.sum(1) * fast * (track_lin if gated else 1),
         air * np.maximum(q[:, 2] - floor, 0) * fast * (track_lin if gated else 1),
+        (1 - air) * np.maximum(timer - time_floor, 0) * fast * (track_lin if gated else 1),
         pace,
         (tau ** 2).sum(1),
         ((a - a_prev) ** 2).sum(1),
@@ -226,9 +230,46 @@ def test_low_level_rewards_term_by_term(rng, gated, floor):
     ref_r = r_task * ref_terms[:, task].sum(1) + r_reg * ref_terms[:, ~task].sum(1)
     np.testing.assert_allclose(rew.numpy(), ref_r, rtol=2e-4, atol=1e-5)
     np.testing.assert_allclose(sums.numpy(), 1.0 + ref_terms, rtol=2e-4, atol=1e-5)
+    np.testing.assert_allclose(flight_timer.numpy(), np.where(air == 1, timer + dt, 0.0), rtol=1e-6)
     assert rewards.TERM_NAMES == ("track_lin_vel_xy", "track_ang_vel_z", "feet_air_height", "flight_base_height",
-                                  "gait_pace", "torques", "action_rate", "joint_acc")
-    assert list(groups) == [rewards.TASK] * 5 + [rewards.REGULARISATION] * 3
+                                  "flight_duration", "gait_pace", "torques", "action_rate", "joint_acc")
+    assert list(groups) == [rewards.TASK] * 6 + [rewards.REGULARISATION] * 3
+
+
+def test_flight_duration_pays_each_flight_once_at_touchdown():
+    """Staged airborne sequences, one control step per launch: the term pays each flight once, at the step that ends
+    it, its length above the floor, and nothing while airborne or on the ground (reference: run lengths of the
+    airborne flags)."""
+    dt, floor, steps = 0.02, 0.25, 60
+    air = np.zeros((steps, 4), np.float32)
+    air[5:15, 0] = 1  # 0.20 s: below the floor
+    air[2:22, 1] = 1  # 0.40 s
+    air[0:15, 2], air[18:43, 2] = 1, 1  # 0.30 s, then 0.50 s
+    n = air.shape[1]  # world 3 never leaves the ground
+    q = np.zeros((n, 19), np.float32)
+    q[:, 6] = 1.0
+    cmd = np.tile(np.float32([2.4, 0.0, 0.0]), (n, 1))  # above the command ramp: the term is paid in full
+    zeros12, zeros4 = np.zeros((n, 12), np.float32), np.zeros((n, 4), np.float32)
+    weights = np.array([1.0 if name == "flight_duration" else 0.0 for name in rewards.TERM_NAMES], np.float32)
+    groups = np.array([g for _, g, _ in rewards.TERMS], np.int32)
+    timer = wp.zeros(n, dtype=float, device=DEV)
+    terms = wp.zeros((n, rewards.NUM_TERMS), dtype=float, device=DEV)
+    rew = wp.zeros(n, dtype=float, device=DEV)
+    sums = wp.zeros((n, rewards.NUM_TERMS), dtype=float, device=DEV)
+    paid = np.zeros((steps, n))
+    for t in range(steps):
+        wp.launch(rewards.low_level_rewards, n, [
+            arr(q.ravel()), arr(np.zeros(n * 18, np.float32)), arr(zeros12), arr(cmd), arr(zeros4), arr(zeros4),
+            arr(air[t]), arr(zeros12), arr(zeros12), arr(zeros12), dt, 4.0, 1.2, 2.0, 0, 0.0, floor, timer,
+            arr(weights), arr(groups, int), 1.0, 0.5, terms, rew, sums], device=DEV)
+        paid[t] = rew.numpy()
+    expected = np.zeros((steps, n))
+    for w in range(n):
+        edges = np.diff(np.concatenate([[0], air[:, w], [0]]))
+        for start, end in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+            expected[end, w] = max((end - start) * dt - floor, 0.0)  # end: the first step back on the ground
+    np.testing.assert_allclose(paid, expected, atol=1e-5)
+    np.testing.assert_allclose(paid.sum(0), [0.0, 0.15, 0.05 + 0.25, 0.0], atol=1e-5)
 
 
 def test_gait_pace_scores_canonical_gaits():
@@ -257,7 +298,8 @@ def test_gait_pace_scores_canonical_gaits():
     wp.launch(rewards.low_level_rewards, n, [
         arr(q.ravel()), arr(np.zeros(n * 18, np.float32)), arr(zeros12), arr(cmd), arr(np.zeros((n, 4), np.float32)),
         arr(contact), arr(np.zeros(n, np.float32)), arr(zeros12), arr(zeros12), arr(zeros12), 0.02, 4.0, 1.2, 2.0, 1,
-        0.0, arr(weights), arr(groups, int), 1.0, 0.5, terms, rew, sums], device=DEV)
+        0.0, 0.25, wp.zeros(n, dtype=float, device=DEV), arr(weights), arr(groups, int), 1.0, 0.5, terms, rew, sums],
+        device=DEV)
     expected = [slow for _, slow, _ in patterns.values()] + [fast for _, _, fast in patterns.values()]
     np.testing.assert_allclose(rew.numpy(), expected, atol=1e-6)
 

@@ -56,6 +56,7 @@ class LowLevelEnv:
         self.commands = wp.zeros((n, 3), **f32)
         self.last_actions = wp.zeros((n, 12), **f32)
         self.joint_qd_prev = wp.zeros((n, 12), **f32)
+        self.flight_timer = wp.zeros(n, **f32)  # s the current all-feet-airborne phase has lasted
         self.terms = wp.zeros((n, rewards.NUM_TERMS), **f32)
         self.reward = wp.zeros(n, **f32)
         self.episode_sums = wp.zeros((n, rewards.NUM_TERMS), **f32)
@@ -105,8 +106,8 @@ class LowLevelEnv:
         wp.launch(resets.reset_done_worlds, self.num_envs, [
             self.done, self.init_q, self.init_qd, self.rng, *r.motor_strength, *r.motor_offset, d_lo, d_hi,
             s.state_0.joint_q, s.state_0.joint_qd, s.motor_strength, s.motor_offset, s.delay_substeps,
-            s.target_prev, s.target_new, self.last_actions, self.joint_qd_prev, self.episode_length,
-            self.episode_sums, self.episode_sums_final, s.reset_mask])
+            s.target_prev, s.target_new, self.last_actions, self.joint_qd_prev, self.flight_timer,
+            self.episode_length, self.episode_sums, self.episode_sums_final, s.reset_mask])
         c = self.cfg.commands
         resample = int(round(c.resample_time / self.control_dt)) if c.resample_time > 0 else 0
         wp.launch(resets.resample_commands, self.num_envs, [
@@ -130,9 +131,9 @@ class LowLevelEnv:
         wp.launch(rewards.low_level_rewards, n, [
             s.state_0.joint_q, s.state_0.joint_qd, self.joint_qd_prev, self.commands, s.foot_height, s.foot_contact,
             s.all_feet_air, s.torques, s.actions, self.last_actions, self.control_dt, rc.tracking_sharpness,
-            *map(float, rc.air_command_ramp), int(rc.air_gated_by_tracking),
-            float(rc.flight_height_floor), self.reward_weights, self.reward_groups, rc.task_ratio, rc.reg_ratio,
-            self.terms, self.reward, self.episode_sums])
+            *map(float, rc.air_command_ramp), int(rc.air_gated_by_tracking), float(rc.flight_height_floor),
+            float(rc.flight_time_floor), self.flight_timer, self.reward_weights, self.reward_groups, rc.task_ratio,
+            rc.reg_ratio, self.terms, self.reward, self.episode_sums])
         wp.launch(terminations.low_level_terminations, n, [
             s.state_0.joint_q, s.state_0.joint_qd, s.fall_contact, tc.max_tilt, self.max_episode_length,
             self.episode_length, self.terminated, self.truncated, self.done, self.non_finite,
@@ -171,8 +172,8 @@ class LowLevelEnv:
         s = self.sim
         return [s.state_0.joint_q, s.state_0.joint_qd, s.state_0.body_q, s.state_0.body_qd, s.target_prev,
                 s.target_new, s.motor_strength, s.motor_offset, s.delay_substeps, self.rng, self.commands,
-                self.last_actions, self.joint_qd_prev, self.episode_sums, self.episode_length, self.init_q,
-                self.init_qd, self.policy_obs, self.critic_obs, self.amp_obs, self.non_finite_count]
+                self.last_actions, self.joint_qd_prev, self.flight_timer, self.episode_sums, self.episode_length,
+                self.init_q, self.init_qd, self.policy_obs, self.critic_obs, self.amp_obs, self.non_finite_count]
 
     @contextlib.contextmanager
     def _ordered_after_torch(self):
