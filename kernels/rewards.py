@@ -31,7 +31,7 @@ TERMS = (
 # flight_duration is not SPEC's either: paid once per flight, at the step that ends it, for the flight's length above a
 # floor (rewards.flight_time_floor). Each term above pays every airborne step, so a bound that flies more often earns
 # what one long leap does; above a floor near the bound's flights, fewer and longer flights earn more per second (the
-# bound's 0.31 s flights every 0.44 s against the paper's ~0.44 s ones: TRAINING.md, session 50).
+# bound's 0.31 s flights every 0.45 s against the paper's ~0.44 s ones: TRAINING.md, session 50).
 TERM_NAMES = tuple(t[0] for t in TERMS)
 NUM_TERMS = wp.constant(len(TERMS))
 
