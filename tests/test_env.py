@@ -259,3 +259,32 @@ def test_no_load_speed_scale_widens_the_torque_speed_line_the_sim_applies():
     cfg.actuator.no_load_speed_scale = 0.0
     with pytest.raises(ValueError, match="no_load_speed_scale"):
         cfg.validate()
+
+
+
+def test_flight_timer_counts_the_drop_from_a_high_start_and_resets_with_the_world():
+    """Dropped from 0.6 m, the robot is airborne for its first steps: the flight timer (flight_duration's state) counts
+    the consecutive all-feet-airborne steps in seconds and is zero on the ground; a world reset mid-flight starts
+    its count again while the other world's runs on."""
+    cfg = quiet_cfg(2)
+    cfg.init.base_height = 0.6
+    env = LowLevelEnv(cfg)
+    zero = torch.zeros(env.num_envs, 12)
+    dt = env.control_dt
+    for _ in range(3):
+        env.step(zero)
+    np.testing.assert_allclose(env.flight_timer.numpy(), [3 * dt, 3 * dt], atol=1e-6)
+    env.reset_worlds(torch.tensor([True, False]))
+    np.testing.assert_allclose(env.flight_timer.numpy(), [0.0, 3 * dt], atol=1e-6)
+    env.step(zero)
+    np.testing.assert_allclose(env.flight_timer.numpy(), [dt, 4 * dt], atol=1e-6)
+    airborne_run = np.array([1.0, 4.0])
+    air_seen = []
+    for _ in range(30):
+        env.step(zero)
+        air = env.sim.all_feet_air.numpy() != 0
+        airborne_run = np.where(air, airborne_run + 1, 0)
+        air_seen.append(air)
+        np.testing.assert_allclose(env.flight_timer.numpy(), airborne_run * dt, atol=1e-6)
+    air_seen = np.array(air_seen)
+    assert air_seen[:3].all() and not air_seen[-5:].any(), "expected the drop to go on, then a landing"
