@@ -18,8 +18,8 @@ import numpy as np
 from consjump.envs.gate_env import GateEnv
 from consjump.kernels import contacts as ck
 
-from gate_contacts_by_part import (FirstEpisodeProbe, probe_arguments, probe_random_gates,  # beside this file
-                                   robot_part_names)
+from gate_contacts_by_part import (FirstEpisodeProbe, contacts_with, probe_arguments,  # beside this file
+                                   probe_random_gates, robot_part_names)
 
 TILT = "tilt only"  # the label of a fall with no trunk, hip or thigh on the ground: roll or pitch past the limit
 
@@ -30,25 +30,14 @@ class FallCause(FirstEpisodeProbe):
     def __init__(self, env: GateEnv):
         super().__init__(env)
         self.part = robot_part_names(env)
-        kind = env.sim.layout.shape_kind
-        self.falls_on = np.isin(kind, (ck.SHAPE_TRUNK, ck.SHAPE_HIP, ck.SHAPE_THIGH))
-        self.is_ground = kind == ck.SHAPE_GROUND
+        self.falls_on = np.isin(env.sim.layout.shape_kind, (ck.SHAPE_TRUNK, ck.SHAPE_HIP, ck.SHAPE_THIGH))
         self.world = env.sim.model.shape_world.numpy()
         self.force = env.cfg.low.termination.fall_contact_force
         self.cause: dict[int, tuple[str, ...]] = {}
 
     def _parts_down(self, env: GateEnv) -> dict[int, set[str]]:
-        c = env.sim.contacts
-        count = int(c.rigid_contact_count.numpy()[0])
         down: dict[int, set[str]] = collections.defaultdict(set)
-        if count == 0:
-            return down
-        s0 = c.rigid_contact_shape0.numpy()[:count]
-        s1 = c.rigid_contact_shape1.numpy()[:count]
-        force = np.linalg.norm(env.sim.obs_last.contact_f.numpy()[:count, :3], axis=1)
-        valid = (s0 >= 0) & (s1 >= 0) & (force > self.force)
-        s0, s1 = s0[valid], s1[valid]
-        robot = np.where(self.is_ground[s0], s1, s0)[self.is_ground[s0] ^ self.is_ground[s1]]
+        _, robot = contacts_with(env, ck.SHAPE_GROUND, self.force)
         for r in robot[self.falls_on[robot]]:
             down[int(self.world[r])].add(str(self.part[r]))
         return down

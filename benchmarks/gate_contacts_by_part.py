@@ -46,6 +46,23 @@ def robot_part_names(env: GateEnv) -> np.ndarray:
     return np.array(names)
 
 
+def contacts_with(env: GateEnv, kind: int, min_force: float) -> tuple[np.ndarray, np.ndarray]:
+    """The solver's current contacts between a shape of `kind` (ck.SHAPE_GATE, ck.SHAPE_GROUND, ...) and a shape of
+    another kind, pressing with more than min_force N: (that kind's shapes, the other shapes), one entry per contact
+    point, read once after the low-level step."""
+    c = env.sim.contacts
+    count = int(c.rigid_contact_count.numpy()[0])
+    s0 = c.rigid_contact_shape0.numpy()[:count]
+    s1 = c.rigid_contact_shape1.numpy()[:count]
+    force = np.linalg.norm(env.sim.obs_last.contact_f.numpy()[:count, :3], axis=1)
+    valid = (s0 >= 0) & (s1 >= 0) & (force > min_force)
+    s0, s1 = s0[valid], s1[valid]
+    kinds = env.sim.layout.shape_kind
+    is0, is1 = kinds[s0] == kind, kinds[s1] == kind
+    pair = is0 ^ is1
+    return np.where(is0, s0, s1)[pair], np.where(is0, s1, s0)[pair]
+
+
 class FirstEpisodeProbe:
     """What a probe of probe_random_gates shares: `ended` marks the worlds whose first episode is over, so that
     inner_step(env, k), called after every low-level step, records only first episodes."""
@@ -95,26 +112,12 @@ class ContactTally(FirstEpisodeProbe):
     def __init__(self, env: GateEnv):
         super().__init__(env)
         self.part = robot_part_names(env)
-        self.kind = env.sim.layout.shape_kind
         self.world = env.sim.model.shape_world.numpy()
         self.gate_start = env.sim.layout.gate_shape_start
         self.steps = [collections.Counter() for _ in range(env.num_envs)]
 
     def inner_step(self, env: GateEnv, k: int) -> None:
-        c = env.sim.contacts
-        count = int(c.rigid_contact_count.numpy()[0])
-        if count == 0:
-            return
-        s0 = c.rigid_contact_shape0.numpy()[:count]
-        s1 = c.rigid_contact_shape1.numpy()[:count]
-        force = np.linalg.norm(env.sim.obs_last.contact_f.numpy()[:count, :3], axis=1)
-        valid = (s0 >= 0) & (s1 >= 0) & (force > 0.0)
-        s0, s1 = s0[valid], s1[valid]
-        gate0 = self.kind[s0] == ck.SHAPE_GATE
-        gate1 = self.kind[s1] == ck.SHAPE_GATE
-        pair = gate0 ^ gate1
-        gate = np.where(gate0, s0, s1)[pair]
-        robot = np.where(gate0, s1, s0)[pair]
+        gate, robot = contacts_with(env, ck.SHAPE_GATE, 0.0)
         seen = set()
         for g, r in zip(gate, robot):
             w = int(self.world[r])
