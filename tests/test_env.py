@@ -261,7 +261,6 @@ def test_no_load_speed_scale_widens_the_torque_speed_line_the_sim_applies():
         cfg.validate()
 
 
-
 def test_flight_timer_counts_the_drop_from_a_high_start_and_resets_with_the_world():
     """Dropped from 0.6 m, the robot is airborne for its first steps: the flight timer (flight_duration's state) counts
     the consecutive all-feet-airborne steps in seconds and is zero on the ground; a world reset mid-flight starts

@@ -236,6 +236,27 @@ def test_low_level_rewards_term_by_term(rng, gated, floor):
     assert list(groups) == [rewards.TASK] * 6 + [rewards.REGULARISATION] * 3
 
 
+def single_term_reward(name: str, cmd, contact, air, flight_timer, gated: int, dt: float = 0.02,
+                       time_floor: float = 0.25) -> np.ndarray:
+    """low_level_rewards with only the term `name` weighted (1, task ratio 1), the robot at rest, level, with its
+    feet at height 0: each world's reward is that term alone. flight_timer (a Warp array) carries over calls."""
+    n = len(cmd)
+    q = np.zeros((n, 19), np.float32)
+    q[:, 6] = 1.0  # identity base orientation (x, y, z, w)
+    zeros12, zeros4 = np.zeros((n, 12), np.float32), np.zeros((n, 4), np.float32)
+    weights = np.array([1.0 if t == name else 0.0 for t in rewards.TERM_NAMES], np.float32)
+    groups = np.array([g for _, g, _ in rewards.TERMS], np.int32)
+    terms = wp.zeros((n, rewards.NUM_TERMS), dtype=float, device=DEV)
+    rew = wp.zeros(n, dtype=float, device=DEV)
+    sums = wp.zeros((n, rewards.NUM_TERMS), dtype=float, device=DEV)
+    wp.launch(rewards.low_level_rewards, n, [
+        arr(q.ravel()), arr(np.zeros(n * 18, np.float32)), arr(zeros12), arr(cmd), arr(zeros4),
+        arr(np.asarray(contact, np.float32)), arr(np.asarray(air, np.float32)), arr(zeros12), arr(zeros12),
+        arr(zeros12), dt, 4.0, 1.2, 2.0, gated, 0.0, time_floor, flight_timer, arr(weights), arr(groups, int), 1.0,
+        0.5, terms, rew, sums], device=DEV)
+    return rew.numpy()
+
+
 def test_flight_duration_pays_each_flight_once_at_touchdown():
     """Staged airborne sequences, one control step per launch: the term pays each flight once, at the step that ends
     it, its length above the floor, and nothing while airborne or on the ground (reference: run lengths of the
@@ -246,23 +267,10 @@ def test_flight_duration_pays_each_flight_once_at_touchdown():
     air[2:22, 1] = 1  # 0.40 s
     air[0:15, 2], air[18:43, 2] = 1, 1  # 0.30 s, then 0.50 s
     n = air.shape[1]  # world 3 never leaves the ground
-    q = np.zeros((n, 19), np.float32)
-    q[:, 6] = 1.0
     cmd = np.tile(np.float32([2.4, 0.0, 0.0]), (n, 1))  # above the command ramp: the term is paid in full
-    zeros12, zeros4 = np.zeros((n, 12), np.float32), np.zeros((n, 4), np.float32)
-    weights = np.array([1.0 if name == "flight_duration" else 0.0 for name in rewards.TERM_NAMES], np.float32)
-    groups = np.array([g for _, g, _ in rewards.TERMS], np.int32)
     timer = wp.zeros(n, dtype=float, device=DEV)
-    terms = wp.zeros((n, rewards.NUM_TERMS), dtype=float, device=DEV)
-    rew = wp.zeros(n, dtype=float, device=DEV)
-    sums = wp.zeros((n, rewards.NUM_TERMS), dtype=float, device=DEV)
-    paid = np.zeros((steps, n))
-    for t in range(steps):
-        wp.launch(rewards.low_level_rewards, n, [
-            arr(q.ravel()), arr(np.zeros(n * 18, np.float32)), arr(zeros12), arr(cmd), arr(zeros4), arr(zeros4),
-            arr(air[t]), arr(zeros12), arr(zeros12), arr(zeros12), dt, 4.0, 1.2, 2.0, 0, 0.0, floor, timer,
-            arr(weights), arr(groups, int), 1.0, 0.5, terms, rew, sums], device=DEV)
-        paid[t] = rew.numpy()
+    paid = np.array([single_term_reward("flight_duration", cmd, np.zeros((n, 4)), air[t], timer, 0, dt, floor)
+                     for t in range(steps)])
     expected = np.zeros((steps, n))
     for w in range(n):
         edges = np.diff(np.concatenate([[0], air[:, w], [0]]))
@@ -287,21 +295,9 @@ def test_gait_pace_scores_canonical_gaits():
     contact = np.array([c for c, _, _ in patterns.values()] * 2, np.float32)
     cmd = np.zeros((n, 3), np.float32)
     cmd[: n // 2, 0], cmd[n // 2:, 0] = 0.6, 2.2
-    q = np.zeros((n, 19), np.float32)
-    q[:, 6] = 1.0  # identity base orientation (x, y, z, w)
-    zeros12 = np.zeros((n, 12), np.float32)
-    weights = np.array([1.0 if name == "gait_pace" else 0.0 for name in rewards.TERM_NAMES], np.float32)
-    groups = np.array([g for _, g, _ in rewards.TERMS], np.int32)
-    terms = wp.zeros((n, rewards.NUM_TERMS), dtype=float, device=DEV)
-    rew = wp.zeros(n, dtype=float, device=DEV)
-    sums = wp.zeros((n, rewards.NUM_TERMS), dtype=float, device=DEV)
-    wp.launch(rewards.low_level_rewards, n, [
-        arr(q.ravel()), arr(np.zeros(n * 18, np.float32)), arr(zeros12), arr(cmd), arr(np.zeros((n, 4), np.float32)),
-        arr(contact), arr(np.zeros(n, np.float32)), arr(zeros12), arr(zeros12), arr(zeros12), 0.02, 4.0, 1.2, 2.0, 1,
-        0.0, 0.25, wp.zeros(n, dtype=float, device=DEV), arr(weights), arr(groups, int), 1.0, 0.5, terms, rew, sums],
-        device=DEV)
+    rew = single_term_reward("gait_pace", cmd, contact, np.zeros(n), wp.zeros(n, dtype=float, device=DEV), 1)
     expected = [slow for _, slow, _ in patterns.values()] + [fast for _, _, fast in patterns.values()]
-    np.testing.assert_allclose(rew.numpy(), expected, atol=1e-6)
+    np.testing.assert_allclose(rew, expected, atol=1e-6)
 
 
 def test_terminations_tilt_nan_and_timeout(rng):
