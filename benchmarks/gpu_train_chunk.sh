@@ -5,8 +5,11 @@
 # (or from RESUME, e.g. a carried file after the machine went cold; START is used only while nothing is kept, so an
 # A/B arm begins from its own file and later calls continue it). The newest run's last checkpoint, config and
 # TensorBoard events are copied to $OUT/<task>/<run>/, the log to $OUT/train_<task>.log.
+# SAVE_EVERY=N also saves model_<it>.pt every N iterations, and every checkpoint of the chunk comes back: a long run
+# can degrade (TRAINING.md, session 51), and only these let the judge find where. Each is ~7 MB, and a file from $OUT
+# may hold 16 MiB, so side_by_side.sh's one archive per arm has room for two.
 # usage: TASK=low|high BUDGET_S=500 [NUM_ENVS=4096] [RESUME|START=path/model_N.pt] [ARGS="--set ..."] \
-#        bash benchmarks/gpu_train_chunk.sh
+#        [SAVE_EVERY=N] bash benchmarks/gpu_train_chunk.sh
 # TASK=high trains over the newest low-level checkpoint under KEEP unless ARGS gives --low.
 # Run it from /tmp (cd there first): in the checkout's root, `python3 -m consjump` would import the source tree,
 # whose kernels/ and scenes/ folders are only mapped into the package by the installed copy.
@@ -29,13 +32,15 @@ fi
 # shellcheck disable=SC2086
 timeout -s INT "${BUDGET_S:-500}" python3 -m consjump train "$TASK" --device "${DEVICE:-cuda}" \
   --num-envs "${NUM_ENVS:-4096}" --max-iterations 1000000 --run-name "${RUN_NAME:-gpu}" --log-root "$KEEP/$TASK" \
-  --runner-set save_interval=1000000 "${RESUME_ARGS[@]}" "${LOW_ARGS[@]}" ${ARGS:-} > "$OUT/train_$TASK.log" 2>&1
+  --runner-set "save_interval=${SAVE_EVERY:-1000000}" "${RESUME_ARGS[@]}" "${LOW_ARGS[@]}" ${ARGS:-} \
+  > "$OUT/train_$TASK.log" 2>&1
 status=$?
 [ "$status" -eq 124 ] && status=0  # the budget ran out and SIGINT saved the checkpoint: the planned ending
 last=$(newest "$TASK")
 if [ -n "$last" ]; then
   run=$(dirname "$last"); dest="$OUT/$TASK/$(basename "$run")"; mkdir -p "$dest"
-  cp "$last" "$run/config.json" "$dest/"; cp "$run"/events.out.tfevents.* "$dest/" 2>/dev/null
+  if [ -n "${SAVE_EVERY:-}" ]; then cp "$run"/model_*.pt "$dest/"; else cp "$last" "$dest/"; fi
+  cp "$run/config.json" "$dest/"; cp "$run"/events.out.tfevents.* "$dest/" 2>/dev/null
 fi
 grep -E "Learning iteration|Mean reward|Mean episode length|/reward/|/termination/|amp_d_|style|interrupted" \
   "$OUT/train_$TASK.log" | tail -30
