@@ -98,11 +98,14 @@ NUM_STATS = EP_NAMES.index("ended")
  CROSS_Z, TIME, ENDED, IN_CONTACT, AIR_RUN, AIR_START_X, SINCE_PASSAGE, PASSAGE_PAID,
  COLLISIONS_PAID) = range(NUM_EP)
 CLEARANCE_INIT = 1.0e3
+# How far ahead (m, along x) a parked gate lies: out of any episode's reach. LowUnderGateEnv's plain worlds park theirs.
+PARKED_GATE_SHIFT = 1.0e3
 
 
 @wp.kernel
 def sample_gates(
     done: wp.array(dtype=float),
+    parked: wp.array(dtype=float),
     rng: wp.array(dtype=wp.uint32),
     centre_lo: wp.vec3,
     centre_hi: wp.vec3,
@@ -111,7 +114,8 @@ def sample_gates(
     thickness_range: wp.vec2,
     gate_out: wp.array2d(dtype=float),
 ):
-    """A uniform gate (SPEC ranges) for every done world; l_in = l_out - 2 * bar width."""
+    """A uniform gate (SPEC ranges) for every done world; l_in = l_out - 2 * bar width. A parked world's gate is
+    moved PARKED_GATE_SHIFT ahead, so that its size stays that of SPEC's gates."""
     w = wp.tid()
     if done[w] == 0.0:
         return
@@ -123,6 +127,7 @@ def sample_gates(
     gate_out[w, 3] = l_out
     gate_out[w, 4] = l_out - 2.0 * bar
     gate_out[w, 5] = thickness_range[0] + (thickness_range[1] - thickness_range[0]) * wp.randf(s)
+    gate_out[w, 0] += PARKED_GATE_SHIFT * parked[w]
     rng[w] = s
 
 
@@ -149,12 +154,14 @@ def begin_step(
 
 
 @wp.kernel
-def hold_command(held: wp.array2d(dtype=float), commands: wp.array2d(dtype=float),
+def hold_command(held: wp.array2d(dtype=float), parked: wp.array(dtype=float), commands: wp.array2d(dtype=float),
                  low_obs: wp.array2d(dtype=float), low_critic_obs: wp.array2d(dtype=float)):
     """Write (v_x, 0, w_z) into the low level's command and into its policy and critic observations' command, which
     were assembled at the end of the previous low-level step, possibly with an older command (the critic's first
-    columns are the policy's)."""
+    columns are the policy's). A world with a parked gate keeps the command the low level sampled for itself."""
     w = wp.tid()
+    if parked[w] != 0.0:
+        return
     commands[w, 0] = held[w, 0]
     commands[w, 1] = 0.0
     commands[w, 2] = held[w, 1]
@@ -189,17 +196,18 @@ def add_gate_success_reward(gate_done: wp.array(dtype=float), gate_ep_final: wp.
 
 @wp.kernel
 def merge_gate_episode_ends(gate_done: wp.array(dtype=float), gate_ep_final: wp.array2d(dtype=float),
-                            low_terminated: wp.array(dtype=float), done: wp.array(dtype=float),
-                            time_out: wp.array(dtype=float)):
+                            parked: wp.array(dtype=float), low_terminated: wp.array(dtype=float),
+                            done: wp.array(dtype=float), time_out: wp.array(dtype=float)):
     """The low level's episode ends under the gate policy, at the end of a high-level step: done and time_out hold
     its own (a fall terminates); an ended gate episode ends it too. One that reached the time limit is a failure of
     the low level as well, a termination (it stayed at the frame or came too slowly; bootstrapped, it taught the low
     level to stay against the frame, TRAINING.md session 43); passage with run-out and a miss end it as a time-out,
-    unless the robot fell in this very step."""
+    unless the robot fell in this very step. With a parked gate the time limit is only a time-out: there was no gate
+    to be late for."""
     w = wp.tid()
     if gate_done[w] != 0.0:
         done[w] = 1.0
-        if low_terminated[w] == 0.0 and gate_ep_final[w, TIMEOUT] == 0.0:
+        if low_terminated[w] == 0.0 and (gate_ep_final[w, TIMEOUT] == 0.0 or parked[w] != 0.0):
             time_out[w] = 1.0
 
 

@@ -84,20 +84,26 @@ def test_begin_step_clips_the_command_and_measures_the_excess(rng):
 
 
 def test_hold_command_writes_command_and_low_level_observations(rng):
-    n = 4
+    """Worlds 1 and 4 have parked gates: their command and observations stay as the low level left them."""
+    n = 5
+    parked = np.array([0, 1, 0, 0, 1], np.float32)
     held = rng.normal(size=(n, 2)).astype(np.float32)
-    cmd = arr(rng.normal(size=(n, 3)).astype(np.float32))
+    cmd0 = rng.normal(size=(n, 3)).astype(np.float32)
     obs = rng.normal(size=(n, 45)).astype(np.float32)
     critic = rng.normal(size=(n, 48)).astype(np.float32)
-    obs_wp, critic_wp = arr(obs), arr(critic)
-    wp.launch(ge.hold_command, n, [arr(held), cmd, obs_wp, critic_wp], device=DEV)
-    expect = np.stack([held[:, 0], np.zeros(n), held[:, 1]], 1)
-    np.testing.assert_allclose(cmd.numpy(), expect)
-    np.testing.assert_allclose(obs_wp.numpy()[:, 42:], expect)
+    cmd, obs_wp, critic_wp = arr(cmd0), arr(obs), arr(critic)
+    wp.launch(ge.hold_command, n, [arr(held), arr(parked), cmd, obs_wp, critic_wp], device=DEV)
+    g = parked == 0
+    expect = np.stack([held[:, 0], np.zeros(n), held[:, 1]], 1)[g]
+    np.testing.assert_allclose(cmd.numpy()[g], expect)
+    np.testing.assert_allclose(obs_wp.numpy()[g, 42:], expect)
     np.testing.assert_array_equal(obs_wp.numpy()[:, :42], obs[:, :42])
-    np.testing.assert_allclose(critic_wp.numpy()[:, 42:45], expect)
+    np.testing.assert_allclose(critic_wp.numpy()[g, 42:45], expect)
     np.testing.assert_array_equal(critic_wp.numpy()[:, :42], critic[:, :42])
     np.testing.assert_array_equal(critic_wp.numpy()[:, 45:], critic[:, 45:])  # the base velocity stays
+    np.testing.assert_array_equal(cmd.numpy()[~g], cmd0[~g])
+    np.testing.assert_array_equal(obs_wp.numpy()[~g], obs[~g])
+    np.testing.assert_array_equal(critic_wp.numpy()[~g], critic[~g])
 
 
 def test_gate_contact_penalty_charges_each_contact_step_of_a_finite_world(rng):
@@ -132,19 +138,22 @@ def test_gate_success_reward_pays_the_step_that_ends_a_successful_episode(rng):
 
 def test_gate_episode_ends_merge_into_the_low_levels_as_the_gate_outcome_says():
     """Worlds: no gate end; a passage with run-out; a miss; a time limit; a passage in the step the robot fell; a gate
-    end after an earlier fall in the step; a low-level fall alone. numpy reference below."""
-    gate_done = np.array([0, 1, 1, 1, 1, 1, 0], np.float32)
-    timeout = np.array([0, 0, 0, 1, 0, 0, 0], np.float32)
-    fell_now = np.array([0, 0, 0, 0, 1, 0, 1], np.float32)
-    low_done, low_time_out = fell_now.copy(), np.zeros(7, np.float32)
-    ep_final = np.zeros((7, ge.NUM_EP), np.float32)
+    end after an earlier fall in the step; a low-level fall alone; a parked gate's time limit; a parked gate's time
+    limit in the step the robot fell. numpy reference below."""
+    gate_done = np.array([0, 1, 1, 1, 1, 1, 0, 1, 1], np.float32)
+    timeout = np.array([0, 0, 0, 1, 0, 0, 0, 1, 1], np.float32)
+    fell_now = np.array([0, 0, 0, 0, 1, 0, 1, 0, 1], np.float32)
+    parked = np.array([0, 0, 0, 0, 0, 0, 0, 1, 1], np.float32)
+    n = len(gate_done)
+    low_done, low_time_out = fell_now.copy(), np.zeros(n, np.float32)
+    ep_final = np.zeros((n, ge.NUM_EP), np.float32)
     ep_final[:, ge.TIMEOUT] = timeout
     done, time_out = arr(low_done), arr(low_time_out)
-    wp.launch(ge.merge_gate_episode_ends, 7, [arr(gate_done), arr(ep_final), arr(fell_now), done, time_out],
-              device=DEV)
+    wp.launch(ge.merge_gate_episode_ends, n, [arr(gate_done), arr(ep_final), arr(parked), arr(fell_now), done,
+                                              time_out], device=DEV)
     np.testing.assert_array_equal(done.numpy(), np.maximum(low_done, gate_done))
-    np.testing.assert_array_equal(time_out.numpy(), gate_done * (1 - fell_now) * (1 - timeout))
-    np.testing.assert_array_equal(time_out.numpy(), [0, 1, 1, 0, 0, 1, 0])
+    np.testing.assert_array_equal(time_out.numpy(), gate_done * (1 - fell_now) * (1 - timeout * (1 - parked)))
+    np.testing.assert_array_equal(time_out.numpy(), [0, 1, 1, 0, 0, 1, 0, 1, 0])
 
 
 # -- events -----------------------------------------------------------------------------------------------------
@@ -369,10 +378,14 @@ def test_gate_sampling_stays_in_the_spec_ranges():
     from consjump.kernels.resets import seed_rng
 
     wp.launch(seed_rng, n, [3, rng_state], device=DEV)
-    wp.launch(ge.sample_gates, n, [arr(done), rng_state, wp.vec3(1.2, -1.8, 0.5), wp.vec3(6.0, 1.8, 0.63),
+    parked = np.zeros(n, np.float32)
+    parked[::4] = 1.0  # half of the sampled worlds: their gate lies PARKED_GATE_SHIFT further on, its size as sampled
+    wp.launch(ge.sample_gates, n, [arr(done), arr(parked), rng_state, wp.vec3(1.2, -1.8, 0.5), wp.vec3(6.0, 1.8, 0.63),
                                    wp.vec2(0.7, 1.0), wp.vec2(0.05, 0.12), wp.vec2(0.02, 0.1), out], device=DEV)
     g = out.numpy()
     assert (g[1::2] == 0).all()
+    g[:, 0] -= ge.PARKED_GATE_SHIFT * parked
+    assert ge.PARKED_GATE_SHIFT >= 100.0  # out of reach of an 8 s episode at the 2.4 m/s command limit
     g = g[::2]
     for col, (lo, hi) in zip(g[:, [0, 1, 2, 3, 5]].T, [(1.2, 6.0), (-1.8, 1.8), (0.5, 0.63), (0.7, 1.0), (0.02, 0.1)]):
         assert col.min() >= lo and col.max() <= hi and col.max() - col.min() > 0.9 * (hi - lo)

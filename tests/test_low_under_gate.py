@@ -90,11 +90,60 @@ def test_a_gate_episode_at_its_time_limit_ends_the_low_levels_as_a_failure():
             assert extras["log"] == {}
 
 
+def test_plain_worlds_park_their_gate_and_keep_the_low_levels_own_command():
+    """plain_share 0.5 of 2 worlds: world 0 runs the plain task. Its gate lies PARKED_GATE_SHIFT ahead with a SPEC
+    size, and its command is the one its reset sampled (omnidirectional: v_y != 0), while world 1 holds the gate
+    policy's. Standing (zero actions), nobody falls, so neither command changes."""
+    cfg = small_cfg()
+    cfg.record_inner_trace = False
+    spy = SpyGatePolicy(2)
+    env = LowUnderGateEnv(cfg, spy, -1.0, plain_share=0.5)
+    gate = env.gate.gate_t.numpy()
+    g = env.cfg.low.gate
+    assert g.x[0] + ge.PARKED_GATE_SHIFT <= gate[0, 0] <= g.x[1] + ge.PARKED_GATE_SHIFT
+    assert g.x[0] <= gate[1, 0] <= g.x[1]
+    assert g.l_out[0] <= gate[0, 3] <= g.l_out[1]
+    own = env.low.commands_t[0].clone().numpy()
+    assert own[1] != 0.0 and abs(own[1]) <= cfg.low.commands.v_y[1]
+    c = observations.COMMAND
+    obs = env.get_observations()
+    for t in range(12):
+        np.testing.assert_allclose(env.low.commands_t[0].numpy(), own)
+        np.testing.assert_allclose(obs["policy"][0, c:c + 3].numpy(), own)
+        np.testing.assert_allclose(env.low.commands_t[1].numpy(), held_command(env.cfg, spy.last.numpy())[1],
+                                   atol=1e-6)
+        obs, _, done, _ = env.step(torch.zeros(2, 12))
+        assert not done.any()
+
+
+def test_a_plain_worlds_time_limit_is_a_time_out_and_stays_out_of_the_gate_log():
+    """As the time-limit test above with world 0 plain: both episodes end at the 15th step, world 0's as a time-out
+    (there was no gate to be late for), world 1's as a termination; the gate statistics come from world 1 alone, the
+    reward sums from both."""
+    cfg = small_cfg()
+    cfg.record_inner_trace = False
+    cfg.episode.episode_length_s = 0.3
+    cfg.actions.offset = (0.0, 0.0)
+    env = LowUnderGateEnv(cfg, lambda obs: torch.zeros(obs.shape[0], 2), -1.0, plain_share=0.5)
+    for t in range(15):
+        _, _, done, extras = env.step(torch.zeros(2, 12))
+    np.testing.assert_array_equal(done.numpy(), [1.0, 1.0])
+    np.testing.assert_array_equal(extras["time_outs"].numpy(), [1.0, 0.0])
+    log = extras["log"]
+    np.testing.assert_array_equal(log["/gate/timeout"].numpy(), [1.0])
+    np.testing.assert_array_equal(log["/gate/contact_steps"].numpy(), [0.0])
+    assert log["/reward/track_lin_vel_xy"].shape == (2,)
+    # the parked gate is parked again in the next episode
+    assert env.gate.gate_t[0, 0] >= ge.PARKED_GATE_SHIFT
+
+
 def test_a_positive_gate_contact_weight_or_a_negative_success_weight_is_refused():
     with pytest.raises(ValueError, match="gate_contact_weight is a penalty"):
         LowUnderGateEnv(small_cfg(), SpyGatePolicy(2), 0.5)
     with pytest.raises(ValueError, match="gate_success_weight is a reward"):
         LowUnderGateEnv(small_cfg(), SpyGatePolicy(2), -1.0, -0.5)
+    with pytest.raises(ValueError, match="plain_share must lie in"):
+        LowUnderGateEnv(small_cfg(), SpyGatePolicy(2), -1.0, 0.0, 1.0)
 
 
 def test_cli_train_low_under_gate_fine_tunes_a_plain_low_level(tmp_path, monkeypatch, capsys):
@@ -161,3 +210,9 @@ def test_cli_train_low_under_gate_fine_tunes_a_plain_low_level(tmp_path, monkeyp
 def test_cli_train_low_under_a_missing_gate_policy(tmp_path, capsys):
     assert main(["train", "low", "--under-gate", str(tmp_path / "nope.pt"), "--log-root", str(tmp_path)]) == 2
     assert "nope.pt" in capsys.readouterr().err
+
+
+def test_cli_plain_share_without_a_gate_policy_is_refused(tmp_path, capsys):
+    assert main(["train", "low", "--plain-share", "0.25", "--log-root", str(tmp_path)]) == 2
+    assert "--plain-share 0.25 needs --under-gate" in capsys.readouterr().err
+    assert os.listdir(tmp_path) == []

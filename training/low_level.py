@@ -46,12 +46,13 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
               reference_init: float = 0.5, log_root: str = LOG_ROOT, run_name: str = "",
               resume_from: str | None = None, action_std: list[float] | None = None,
               under_gate: str | None = None, gate_contact_weight: float = GATE_CONTACT_WEIGHT,
-              gate_success_weight: float = 0.0,
+              gate_success_weight: float = 0.0, plain_share: float = 0.0,
               fresh_critic: bool = False, critic_warmup: int = 0) -> str | None:
     """Train (or resume from a checkpoint into a new run folder); returns the run folder (None on ranks > 0 of a
     multi-GPU run, which write nothing). env_cfg.sim holds this process's device and seed. under_gate: a gate
     policy checkpoint; the low level then learns under its commands, with gate_contact_weight per contact step and
-    gate_success_weight per gate episode that ends in success.
+    gate_success_weight per gate episode that ends in success, while a plain_share of the worlds runs the plain task
+    with their gates parked (LowUnderGateEnv).
     fresh_critic: keep the actor and discriminator of resume_from, start the critic anew (a plain low level's
     critic under the gate, whose critic also sees o_H); critic_warmup: iterations that train the critic alone first."""
     if iterations <= 0:
@@ -59,13 +60,15 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
     if resume_from is not None and not os.path.isfile(resume_from):
         raise FileNotFoundError(f"checkpoint to resume not found: {resume_from}")
     check_resume_options(resume_from, fresh_critic, critic_warmup)
+    if plain_share and under_gate is None:
+        raise ValueError(f"--plain-share {plain_share} needs --under-gate: without it every world runs the plain task")
     env_cfg.validate()
     if resume_from is not None and (changed := settings_changed_since(resume_from, dataclasses.asdict(env_cfg))):
         print(f"train low: {resume_from} was trained under other settings; this run uses (--set keeps the "
               f"recorded ones):\n  " + "\n  ".join(changed), file=sys.stderr)
     torch.manual_seed(env_cfg.sim.seed)
     env = (LowLevelEnv(env_cfg) if under_gate is None
-           else _under_gate_env(env_cfg, under_gate, gate_contact_weight, gate_success_weight))
+           else _under_gate_env(env_cfg, under_gate, gate_contact_weight, gate_success_weight, plain_share))
     if resume_from is not None and not fresh_critic:
         _check_critic_size(resume_from, env.get_observations()["critic"].shape[-1], under_gate is not None)
     library = MotionLibrary.load(motions, device=env.device, seed=env_cfg.sim.seed)
@@ -88,7 +91,7 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
 
 
 def _under_gate_env(env_cfg: LowLevelEnvConfig, high_checkpoint: str, gate_contact_weight: float,
-                    gate_success_weight: float):
+                    gate_success_weight: float, plain_share: float):
     """LowUnderGateEnv with the gate policy's interface (offset, limits, o_H) from the config beside it."""
     if not os.path.isfile(high_checkpoint):
         raise FileNotFoundError(f"--under-gate: gate policy checkpoint not found: {high_checkpoint}")
@@ -96,7 +99,7 @@ def _under_gate_env(env_cfg: LowLevelEnvConfig, high_checkpoint: str, gate_conta
     restore_policy_interface(cfg, high_checkpoint)
     high = load_high_level_policy(high_checkpoint, device=torch_device(env_cfg.sim.device),
                                   gate_distance_obs=cfg.gate_distance_obs)
-    return LowUnderGateEnv(cfg, high, gate_contact_weight, gate_success_weight)
+    return LowUnderGateEnv(cfg, high, gate_contact_weight, gate_success_weight, plain_share)
 
 
 def _check_critic_size(checkpoint: str, critic_dim: int, under_gate: bool) -> None:
@@ -115,7 +118,7 @@ def _under_gate_record(env: LowUnderGateEnv, high_checkpoint: str) -> dict:
     """What the run config keeps of the gate task (its low-level part is the run's "env")."""
     gate_task = {k: v for k, v in dataclasses.asdict(env.cfg).items() if k != "low"}
     return {"gate_policy": os.path.abspath(high_checkpoint), "gate_contact_weight": env.gate_contact_weight,
-            "gate_success_weight": env.gate_success_weight, "gate_env": gate_task}
+            "gate_success_weight": env.gate_success_weight, "plain_share": env.plain_share, "gate_env": gate_task}
 
 
 def add_train_low_args(p) -> None:
@@ -131,6 +134,10 @@ def add_train_low_args(p) -> None:
     p.add_argument("--gate-success-weight", type=float, default=0.0,
                    help="with --under-gate: reward in the step whose gate episode ends in success (passage, then the "
                         "run-out without a fall; default 0)")
+    p.add_argument("--plain-share", type=float, default=0.0,
+                   help="with --under-gate: share of the worlds that run the plain task meanwhile, their gates parked "
+                        "out of reach, so that the fine-tune keeps tracking the commands the gate policy never sends "
+                        "(default 0)")
     add_common_train_args(p, LOG_ROOT, "env config override, e.g. rewards.task_ratio=0.8")
 
 
@@ -149,7 +156,8 @@ def run_train_low(args) -> int:
                         log_root=args.log_root, run_name=args.run_name, resume_from=resume_from,
                         action_std=args.reset_action_std, under_gate=args.under_gate,
                         gate_contact_weight=args.gate_contact_weight,
-                        gate_success_weight=args.gate_success_weight, fresh_critic=args.fresh_critic,
+                        gate_success_weight=args.gate_success_weight, plain_share=args.plain_share,
+                        fresh_critic=args.fresh_critic,
                         critic_warmup=args.critic_warmup)
     if run_dir is not None:
         print(f"run folder: {run_dir}")

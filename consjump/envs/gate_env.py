@@ -198,11 +198,7 @@ class GateEnv:
         self.gate_source: GateSource | None = None
         """None: o_H sees the ground-truth gate (sim.gate); else the source's observed gate. Events, rewards and
         episode ends always use the ground truth."""
-        with wp.ScopedDevice(self.wp_device):
-            self.done.fill_(1.0)
-            self._reset_done(sample=True)
-            self.done.zero_()
-            self.observe()
+        self._restart_all(sample=True)
 
     def _alloc(self) -> None:
         n, f32 = self.num_envs, dict(dtype=float)
@@ -231,6 +227,7 @@ class GateEnv:
         self.shift_y = wp.zeros(n, **f32)
         self.shift_pending = wp.zeros(n, **f32)
         self.shift_mask = wp.zeros(n, **f32)
+        self.parked = wp.zeros(n, **f32)
         self.policy_obs = wp.zeros((n, ge.policy_dim(self.cfg.gate_distance_obs)), **f32)
         self.critic_obs = wp.zeros((n, ge.critic_dim(self.cfg.gate_distance_obs)), **f32)
 
@@ -270,13 +267,21 @@ class GateEnv:
         g = self.cfg.low.gate
         if sample:
             wp.launch(ge.sample_gates, self.num_envs, [
-                self.done, self.rng, wp.vec3(g.x[0], g.y[0], g.z[0]), wp.vec3(g.x[1], g.y[1], g.z[1]),
+                self.done, self.parked, self.rng, wp.vec3(g.x[0], g.y[0], g.z[0]), wp.vec3(g.x[1], g.y[1], g.z[1]),
                 wp.vec2(*g.l_out), wp.vec2(*g.bar_width), wp.vec2(*g.thickness), self.gate_next])
         self.sim.set_gates(self.done, self.gate_next)
         self.low.reset_worlds(self.done_t.bool())
         wp.launch(ge.reset_episodes, self.num_envs, [
             self.done, self.sim.state_0.joint_q, math.nan, self.ep, self.ep_final, self.episode_sums,
             self.episode_sums_final, self.episode_length, self.last_actions, self.prev_pos, self.shift_pending])
+
+    def _restart_all(self, sample: bool) -> None:
+        """Every world starts a new episode (gates sampled, or gate_next as given); o_H of the new state."""
+        with wp.ScopedDevice(self.wp_device):
+            self.done.fill_(1.0)
+            self._reset_done(sample)
+            self.done.zero_()
+            self.observe()
 
     def observe(self) -> None:
         """o_H and the critic's observation of the current state (end_step calls it; so may a caller in between)."""
@@ -298,12 +303,18 @@ class GateEnv:
             raise ValueError(f"every gate needs 0 < l_in < l_out and a positive thickness; gate {i} has l_out "
                              f"{float(g[i, 3]):g}, l_in {float(g[i, 4]):g}, thickness {float(g[i, 5]):g}")
         wp.to_torch(self.gate_next).copy_(g)
-        with wp.ScopedDevice(self.wp_device):
-            self.done.fill_(1.0)
-            self._reset_done(sample=False)
-            self.done.zero_()
-            self.observe()
+        self._restart_all(sample=False)
         self._shift_armed = False
+        return self.get_observations()
+
+    def park_gates(self, worlds: torch.Tensor) -> TensorDict:
+        """Park the gates of the given worlds (bool, N) out of reach, 1000 m ahead, from now on, and leave their
+        command to the low level's own sampler: LowUnderGateEnv's plain worlds, where the low level rehearses its own
+        task. Restarts every world; reset_with_gates still places the gates it is given."""
+        if tuple(worlds.shape) != (self.num_envs,):
+            raise ValueError(f"worlds must have shape ({self.num_envs},), got {tuple(worlds.shape)}")
+        wp.to_torch(self.parked).copy_(worlds.to(self.device, torch.float32))
+        self._restart_all(sample=True)
         return self.get_observations()
 
     def set_gate_shift(self, trigger_distance: torch.Tensor, shift_y: torch.Tensor) -> None:
@@ -362,7 +373,7 @@ class GateEnv:
     def hold_command(self) -> None:
         """Put the held command into the low level's command and its observations (a low-level reset, e.g. after a
         fall, samples its own)."""
-        wp.launch(ge.hold_command, self.num_envs, [self.held, self.low.commands, self.low.policy_obs,
+        wp.launch(ge.hold_command, self.num_envs, [self.held, self.parked, self.low.commands, self.low.policy_obs,
                                                    self.low.critic_obs], device=self.wp_device)
 
     def after_low_step(self, k: int) -> None:

@@ -10,7 +10,12 @@ it could not foresee the contact penalty (with the low level's 48 inputs alone, 
 ~1,500, against ~5 for the same checkpoint without gates). A plain low-level checkpoint therefore resumes here with
 --fresh-critic. A fall ends the low level's episode (termination), and so does a gate episode that reached its time
 limit; the other gate episode ends (passage and run-out, miss, the end of the step in which the robot fell) are
-time-outs for it, unless the robot fell in that very step."""
+time-outs for it, unless the robot fell in that very step.
+
+A share of the worlds may rehearse the plain task instead (plain_share): their gate is parked out of reach and the
+low level's own sampler gives their commands (at each reset, omnidirectional), so that the fine-tune does not forget
+the commands the gate policy never sends. Without them it does: after 1693 iterations at 4096 worlds the tracking
+error in the plain task had tripled and its falls risen to 9 .. 13% (TRAINING.md, session 51)."""
 
 from __future__ import annotations
 
@@ -29,14 +34,18 @@ class LowUnderGateEnv:
 
     num_actions = aliengo.NUM_JOINTS
 
-    def __init__(self, cfg: GateEnvConfig, high_policy, gate_contact_weight: float, gate_success_weight: float = 0.0):
+    def __init__(self, cfg: GateEnvConfig, high_policy, gate_contact_weight: float, gate_success_weight: float = 0.0,
+                 plain_share: float = 0.0):
         """high_policy: o_H (N, 38 or 39) -> a_H (N, 2), frozen (consjump.envs.gate_env.load_high_level_policy).
         gate_contact_weight: added to the low level's reward in each step with robot-gate contact (<= 0).
-        gate_success_weight: added in the step whose gate episode ends in success (>= 0)."""
+        gate_success_weight: added in the step whose gate episode ends in success (>= 0).
+        plain_share: the share of the worlds (the first ones) that run the plain task with their gate parked."""
         if gate_contact_weight > 0:
             raise ValueError(f"gate_contact_weight is a penalty and must be <= 0, got {gate_contact_weight}")
         if gate_success_weight < 0:
             raise ValueError(f"gate_success_weight is a reward and must be >= 0, got {gate_success_weight}")
+        if not 0.0 <= plain_share < 1.0:
+            raise ValueError(f"plain_share must lie in [0, 1): some worlds must meet the gate, got {plain_share}")
         self.gate = GateEnv(cfg, low_policy=None)
         self.cfg = self.gate.cfg
         self.low = self.gate.low
@@ -51,6 +60,10 @@ class LowUnderGateEnv:
         self.done = wp.zeros(self.num_envs, dtype=float, device=self.gate.wp_device)
         self.time_out = wp.zeros(self.num_envs, dtype=float, device=self.gate.wp_device)
         self.done_t, self.time_out_t = wp.to_torch(self.done), wp.to_torch(self.time_out)
+        self.plain_share = float(plain_share)
+        self.plain = torch.arange(self.num_envs, device=self.device) < round(plain_share * self.num_envs)
+        if self.plain.any():
+            self.gate.park_gates(self.plain)
         self._inner = 0
         self._next_command()
 
@@ -90,7 +103,8 @@ class LowUnderGateEnv:
             self._inner = 0
             if self.gate.end_step():
                 wp.launch(ge.merge_gate_episode_ends, self.num_envs, [
-                    self.gate.done, self.gate.ep_final, self.low.terminated, self.done, self.time_out],
+                    self.gate.done, self.gate.ep_final, self.gate.parked, self.low.terminated, self.done,
+                    self.time_out],
                     device=self.gate.wp_device)
                 wp.launch(ge.add_gate_success_reward, self.num_envs, [
                     self.gate.done, self.gate.ep_final, self.gate_success_weight, wp.from_torch(reward)],
@@ -103,12 +117,16 @@ class LowUnderGateEnv:
         return self.get_observations(), reward, self.done_t.clone(), extras
 
     def _episode_log(self, ended: torch.Tensor) -> dict[str, torch.Tensor]:
-        """One entry per gate episode that ended: its gate statistics (success, falls, collisions, ...), its steps
-        in contact with the frame (which the penalty charged) and, for the episodes without a fall (whose low-level
-        episode began with the gate episode), the low level's reward terms summed and divided by the episode's
-        length limit, as LowLevelEnv logs them."""
-        log = {k: v for k, v in self.gate.episode_log(ended).items() if k.startswith("/gate/")}
-        log["/gate/contact_steps"] = self.contact_steps_t[ended].clone()
+        """One entry per gate episode that ended in a world with a gate: its gate statistics (success, falls,
+        collisions, ...) and its steps in contact with the frame (which the penalty charged); and, for the episodes
+        without a fall in every world (whose low-level episode began with the gate episode), the low level's reward
+        terms summed and divided by the episode's length limit, as LowLevelEnv logs them."""
+        gated = ended & ~self.plain
+        if gated.any():
+            log = {k: v for k, v in self.gate.episode_log(gated).items() if k.startswith("/gate/")}
+            log["/gate/contact_steps"] = self.contact_steps_t[gated].clone()
+        else:
+            log = {}
         self.contact_steps_t[ended] = 0.0
         whole = ended & (self.gate.ep_final_t[:, ge.FELL] == 0)
         sums = self.low.episode_sums_final_t[whole] / self.cfg.episode.episode_length_s
