@@ -5,9 +5,9 @@
 # (or from RESUME, e.g. a carried file after the machine went cold; START is used only while nothing is kept, so an
 # A/B arm begins from its own file and later calls continue it). The newest run's last checkpoint, config and
 # TensorBoard events are copied to $OUT/<task>/<run>/, the log to $OUT/train_<task>.log.
-# SAVE_EVERY=N also saves model_<it>.pt every N iterations, and every checkpoint of the chunk comes back: a long run
-# can degrade (TRAINING.md, session 51), and only these let the judge find where. Each is ~7 MB, and a file from $OUT
-# may hold 16 MiB, so side_by_side.sh's one archive per arm has room for two.
+# SAVE_EVERY=N also saves a checkpoint every N iterations, which comes back as its actor alone, actor_<it>.pt (~0.8
+# MB, against ~7 MB for a whole checkpoint; `eval`, `record` and `--low` take it, a resume does not): a long run can
+# degrade (TRAINING.md, session 51), and only these let the judge find where.
 # usage: TASK=low|high BUDGET_S=500 [NUM_ENVS=4096] [RESUME|START=path/model_N.pt] [ARGS="--set ..."] \
 #        [SAVE_EVERY=N] bash benchmarks/gpu_train_chunk.sh
 # TASK=high trains over the newest low-level checkpoint under KEEP unless ARGS gives --low.
@@ -39,8 +39,12 @@ status=$?
 last=$(newest "$TASK")
 if [ -n "$last" ]; then
   run=$(dirname "$last"); dest="$OUT/$TASK/$(basename "$run")"; mkdir -p "$dest"
-  if [ -n "${SAVE_EVERY:-}" ]; then cp "$run"/model_*.pt "$dest/"; else cp "$last" "$dest/"; fi
-  cp "$run/config.json" "$dest/"; cp "$run"/events.out.tfevents.* "$dest/" 2>/dev/null
+  for ckpt in "$run"/model_*.pt; do
+    [ "$ckpt" = "$last" ] || python3 -c 'import sys, torch; c = torch.load(sys.argv[1], weights_only=True)
+torch.save({"actor_state_dict": c["actor_state_dict"], "iter": c["iter"]}, sys.argv[2])' "$ckpt" \
+      "$dest/actor_$(basename "$ckpt" .pt | cut -d_ -f2).pt"
+  done
+  cp "$last" "$run/config.json" "$dest/"; cp "$run"/events.out.tfevents.* "$dest/" 2>/dev/null
 fi
 grep -E "Learning iteration|Mean reward|Mean episode length|/reward/|/termination/|amp_d_|style|interrupted" \
   "$OUT/train_$TASK.log" | tail -30
