@@ -7,6 +7,7 @@
 #   X_START  the checkpoint it begins from while nothing is kept for it (e.g. checkpoints/low/policy.pt)
 #   X_EXTRA  its `train low|high` arguments; a high arm names its frozen low level here with --low FILE
 #   NUM_ENVS worlds per arm (default 4096);  BUDGET_S  seconds per chunk (all arms start together)
+#   SAVE_EVERY (optional) an actor-only file every N iterations per arm, as in gpu_train_chunk.sh
 # Results: each arm's gpu_train_chunk.sh outputs, packed into $OUT/results_<arm>.tgz.
 # usage: ARMS="a b" A_TASK=low A_START=... A_EXTRA="..." B_TASK=high ... BUDGET_S=530 bash benchmarks/gpu_arms.sh
 #        (run from /tmp)
