@@ -119,8 +119,8 @@ class LowUnderGateEnv:
     def _episode_log(self, ended: torch.Tensor) -> dict[str, torch.Tensor]:
         """One entry per gate episode that ended in a world with a gate: its gate statistics (success, falls,
         collisions, ...) and its steps in contact with the frame (which the penalty charged); and, for the episodes
-        without a fall in every world (whose low-level episode began with the gate episode), the low level's reward
-        terms summed and divided by the episode's length limit, as LowLevelEnv logs them."""
+        without a fall (whose low-level episode began with the gate episode), plain worlds' too, the low level's
+        reward terms summed and divided by the episode's length limit, as LowLevelEnv logs them."""
         gated = ended & ~self.plain
         if gated.any():
             log = {k: v for k, v in self.gate.episode_log(gated).items() if k.startswith("/gate/")}
