@@ -246,6 +246,7 @@ class GateEnv:
         self.episode_length_buf = t(self.episode_length)
         self.gate_t = t(self.sim.gate)
         self.shift_pending_t = t(self.shift_pending)
+        self.parked_t = t(self.parked)
         self.obs = TensorDict({"policy": t(self.policy_obs), "critic": t(self.critic_obs)},
                               batch_size=[self.num_envs], device=self.device)
 
@@ -307,15 +308,14 @@ class GateEnv:
         self._shift_armed = False
         return self.get_observations()
 
-    def park_gates(self, worlds: torch.Tensor) -> TensorDict:
+    def park_gates(self, worlds: torch.Tensor) -> None:
         """Park the gates of the given worlds (bool, N) out of reach, 1000 m ahead, from now on, and leave their
         command to the low level's own sampler: LowUnderGateEnv's plain worlds, where the low level rehearses its own
         task. Restarts every world; reset_with_gates still places the gates it is given."""
         if tuple(worlds.shape) != (self.num_envs,):
             raise ValueError(f"worlds must have shape ({self.num_envs},), got {tuple(worlds.shape)}")
-        wp.to_torch(self.parked).copy_(worlds.to(self.device, torch.float32))
+        self.parked_t.copy_(worlds.to(self.device, torch.float32))
         self._restart_all(sample=True)
-        return self.get_observations()
 
     def set_gate_shift(self, trigger_distance: torch.Tensor, shift_y: torch.Tensor) -> None:
         """Moving gates: in worlds with shift_y != 0 the gate moves shift_y sideways once the base is within

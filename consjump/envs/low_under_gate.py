@@ -61,9 +61,9 @@ class LowUnderGateEnv:
         self.time_out = wp.zeros(self.num_envs, dtype=float, device=self.gate.wp_device)
         self.done_t, self.time_out_t = wp.to_torch(self.done), wp.to_torch(self.time_out)
         self.plain_share = float(plain_share)
-        self.plain = torch.arange(self.num_envs, device=self.device) < round(plain_share * self.num_envs)
-        if self.plain.any():
-            self.gate.park_gates(self.plain)
+        plain = torch.arange(self.num_envs, device=self.device) < round(plain_share * self.num_envs)
+        if plain.any():
+            self.gate.park_gates(plain)
         self._inner = 0
         self._next_command()
 
@@ -121,7 +121,7 @@ class LowUnderGateEnv:
         collisions, ...) and its steps in contact with the frame (which the penalty charged); and, for the episodes
         without a fall (whose low-level episode began with the gate episode), plain worlds' too, the low level's
         reward terms summed and divided by the episode's length limit, as LowLevelEnv logs them."""
-        gated = ended & ~self.plain
+        gated = ended & (self.gate.parked_t == 0)
         if gated.any():
             log = {k: v for k, v in self.gate.episode_log(gated).items() if k.startswith("/gate/")}
             log["/gate/contact_steps"] = self.contact_steps_t[gated].clone()
