@@ -6,6 +6,8 @@
 #   X_TASK   low or high
 #   X_START  the checkpoint it begins from while nothing is kept for it (e.g. checkpoints/low/policy.pt)
 #   X_EXTRA  its `train low|high` arguments; a high arm names its frozen low level here with --low FILE
+#   X_FIRST  (optional) arguments for its first chunk only, while nothing is kept for it (gpu_train_chunk.sh's
+#            FIRST_ARGS), e.g. "--reset-action-std 0.1"
 #   NUM_ENVS worlds per arm (default 4096);  BUDGET_S  seconds per chunk (all arms start together)
 #   SAVE_EVERY (optional) an actor-only file every N iterations per arm, as in gpu_train_chunk.sh
 # Results: each arm's gpu_train_chunk.sh outputs, packed into $OUT/results_<arm>.tgz.
@@ -19,9 +21,9 @@ STAGE=$(mktemp -d)
 source "$HERE/side_by_side.sh"
 read -r -a arms <<< "${ARMS:?set ARMS, e.g. ARMS=\"a b\"}"
 for arm in "${arms[@]}"; do
-  task="${arm^^}_TASK" start="${arm^^}_START" extra="${arm^^}_EXTRA"
+  task="${arm^^}_TASK" start="${arm^^}_START" extra="${arm^^}_EXTRA" first="${arm^^}_FIRST"
   [[ "${!task:-}" == low || "${!task:-}" == high ]] || { echo "$task must be low or high, got '${!task:-}'"; exit 2; }
   eval "chunk_$arm() { OUT=\$STAGE/$arm KEEP=/tmp/keep_$arm TASK=${!task} START='${!start:-}' \
-    ARGS=\"\${${extra}:-}\" bash \"\$HERE/gpu_train_chunk.sh\"; }"
+    ARGS=\"\${${extra}:-}\" FIRST_ARGS=\"\${${first}:-}\" bash \"\$HERE/gpu_train_chunk.sh\"; }"
 done
 side_by_side "${arms[@]}"

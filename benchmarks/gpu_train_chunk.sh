@@ -8,8 +8,11 @@
 # SAVE_EVERY=N also saves a checkpoint every N iterations, which comes back as its actor alone, actor_<it>.pt (~0.8
 # MB, against ~7 MB for a whole checkpoint; `eval`, `record` and `--low` take it, a resume does not): a long run can
 # degrade (TRAINING.md, session 51), and only these let the judge find where.
+# FIRST_ARGS are given only to the chunk that begins from START (nothing kept yet), for what must happen once per
+# run, such as `--reset-action-std 0.1`: in ARGS it re-widened the noise at every call, so three calls of one run
+# trained as three restarts (TRAINING.md, session 52).
 # usage: TASK=low|high BUDGET_S=500 [NUM_ENVS=4096] [RESUME|START=path/model_N.pt] [ARGS="--set ..."] \
-#        [SAVE_EVERY=N] bash benchmarks/gpu_train_chunk.sh
+#        [FIRST_ARGS="..."] [SAVE_EVERY=N] bash benchmarks/gpu_train_chunk.sh
 # TASK=high trains over the newest low-level checkpoint under KEEP unless ARGS gives --low.
 # Run it from /tmp (cd there first): in the checkout's root, `python3 -m consjump` would import the source tree,
 # whose kernels/ and scenes/ folders are only mapped into the package by the installed copy.
@@ -20,7 +23,11 @@ KEEP=${KEEP:-/tmp/keep}
 mkdir -p "$OUT/$TASK" "$KEEP/$TASK"
 newest() { ls -t "$KEEP/$1"/*/model_*.pt 2>/dev/null | head -1; }
 RESUME=${RESUME:-$(newest "$TASK")}
-RESUME=${RESUME:-${START:-}}
+FIRST=()
+if [ -z "$RESUME" ]; then
+  RESUME=${START:-}
+  read -r -a FIRST <<< "${FIRST_ARGS:-}" && [ "${#FIRST[@]}" -gt 0 ] && echo "first chunk of the run: ${FIRST[*]}"
+fi
 RESUME_ARGS=()
 if [ -n "$RESUME" ]; then RESUME_ARGS=(--checkpoint "$RESUME") && echo "resuming from $RESUME"
 else echo "no RESUME, no checkpoint under $KEEP/$TASK and no START: training from scratch"; fi
@@ -32,7 +39,7 @@ fi
 # shellcheck disable=SC2086
 timeout -s INT "${BUDGET_S:-500}" python3 -m consjump train "$TASK" --device "${DEVICE:-cuda}" \
   --num-envs "${NUM_ENVS:-4096}" --max-iterations 1000000 --run-name "${RUN_NAME:-gpu}" --log-root "$KEEP/$TASK" \
-  --runner-set "save_interval=${SAVE_EVERY:-1000000}" "${RESUME_ARGS[@]}" "${LOW_ARGS[@]}" ${ARGS:-} \
+  --runner-set "save_interval=${SAVE_EVERY:-1000000}" "${RESUME_ARGS[@]}" "${LOW_ARGS[@]}" "${FIRST[@]}" ${ARGS:-} \
   > "$OUT/train_$TASK.log" 2>&1
 status=$?
 [ "$status" -eq 124 ] && status=0  # the budget ran out and SIGINT saved the checkpoint: the planned ending
