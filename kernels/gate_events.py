@@ -181,32 +181,40 @@ def add_gate_contact_penalty(gate_contact_points: wp.array(dtype=int), non_finit
         contact_steps[w] += 1.0
 
 
+@wp.func
+def ended_in_success(gate_ep_final: wp.array2d(dtype=float), w: int) -> float:
+    """1 for a gate episode that ended in success (passage, then the run-out without a fall or the time limit:
+    gate_env.succeeded), else 0."""
+    return gate_ep_final[w, PASSED] * (1.0 - gate_ep_final[w, FELL]) * (1.0 - gate_ep_final[w, TIMEOUT])
+
+
 @wp.kernel
 def add_gate_success_reward(gate_done: wp.array(dtype=float), gate_ep_final: wp.array2d(dtype=float),
                             weight: float, reward: wp.array(dtype=float)):
-    """The low level's reward under the gate policy: weight (>= 0) in the step whose gate episode ends in success
-    (passage, then the run-out without a fall or the time limit: gate_env.succeeded), so that landing is paid for
-    itself and not only through the bootstrapped value a fall forfeits."""
+    """The low level's reward under the gate policy: weight (>= 0) in the step whose gate episode ends in success,
+    so that landing is paid for itself and not only through the bootstrapped value a fall forfeits."""
     w = wp.tid()
     if gate_done[w] != 0.0:
-        f = gate_ep_final[w, FELL]
-        t = gate_ep_final[w, TIMEOUT]
-        reward[w] += weight * gate_ep_final[w, PASSED] * (1.0 - f) * (1.0 - t)
+        reward[w] += weight * ended_in_success(gate_ep_final, w)
 
 
 @wp.kernel
 def merge_gate_episode_ends(gate_done: wp.array(dtype=float), gate_ep_final: wp.array2d(dtype=float),
                             parked: wp.array(dtype=float), low_terminated: wp.array(dtype=float),
-                            done: wp.array(dtype=float), time_out: wp.array(dtype=float)):
+                            success_is_terminal: int, done: wp.array(dtype=float), time_out: wp.array(dtype=float)):
     """The low level's episode ends under the gate policy, at the end of a high-level step: done and time_out hold
     its own (a fall terminates); an ended gate episode ends it too. One that reached the time limit is a failure of
     the low level as well, a termination (it stayed at the frame or came too slowly; bootstrapped, it taught the low
     level to stay against the frame, TRAINING.md session 43); passage with run-out and a miss end it as a time-out,
-    unless the robot fell in this very step. With a parked gate the time limit is only a time-out: there was no gate
-    to be late for."""
+    unless the robot fell in this very step. With success_is_terminal (a success reward is paid in that step) a
+    success terminates: rsl_rl bootstraps a time-out with gamma * V of the state before it, whose value counts the
+    reward paid there, so each success raised its own target (the shipped critic: V ~450 where the returns were ~90,
+    TRAINING.md session 52). With a parked gate the time limit is only a time-out: there was no gate to be late for."""
     w = wp.tid()
     if gate_done[w] != 0.0:
         done[w] = 1.0
+        if success_is_terminal != 0 and ended_in_success(gate_ep_final, w) != 0.0:
+            return
         if low_terminated[w] == 0.0 and (gate_ep_final[w, TIMEOUT] == 0.0 or parked[w] != 0.0):
             time_out[w] = 1.0
 

@@ -136,10 +136,12 @@ def test_gate_success_reward_pays_the_step_that_ends_a_successful_episode(rng):
     np.testing.assert_allclose(reward_wp.numpy(), reward + 2.5 * success, rtol=1e-6)
 
 
-def test_gate_episode_ends_merge_into_the_low_levels_as_the_gate_outcome_says():
-    """Worlds: no gate end; a passage with run-out; a miss; a time limit; a passage in the step the robot fell; a gate
-    end after an earlier fall in the step; a low-level fall alone; a parked gate's time limit; a parked gate's time
-    limit in the step the robot fell. numpy reference below."""
+@pytest.mark.parametrize("success_is_terminal", [0, 1])
+def test_gate_episode_ends_merge_into_the_low_levels_as_the_gate_outcome_says(success_is_terminal):
+    """Worlds: no gate end; a passage with run-out (a success); a miss; a time limit; a passage in the step the robot
+    fell; a gate end after an earlier fall in the step; a low-level fall alone; a parked gate's time limit; a parked
+    gate's time limit in the step the robot fell. A success is a time-out unless a success reward makes it terminal.
+    numpy reference below."""
     gate_done = np.array([0, 1, 1, 1, 1, 1, 0, 1, 1], np.float32)
     timeout = np.array([0, 0, 0, 1, 0, 0, 0, 1, 1], np.float32)
     fell_now = np.array([0, 0, 0, 0, 1, 0, 1, 0, 1], np.float32)
@@ -148,12 +150,17 @@ def test_gate_episode_ends_merge_into_the_low_levels_as_the_gate_outcome_says():
     low_done, low_time_out = fell_now.copy(), np.zeros(n, np.float32)
     ep_final = np.zeros((n, ge.NUM_EP), np.float32)
     ep_final[:, ge.TIMEOUT] = timeout
+    ep_final[:, ge.PASSED] = [0, 1, 0, 0, 1, 0, 0, 0, 0]
+    ep_final[:, ge.FELL] = [0, 0, 0, 0, 1, 1, 0, 0, 1]
     done, time_out = arr(low_done), arr(low_time_out)
-    wp.launch(ge.merge_gate_episode_ends, n, [arr(gate_done), arr(ep_final), arr(parked), arr(fell_now), done,
-                                              time_out], device=DEV)
+    wp.launch(ge.merge_gate_episode_ends, n, [arr(gate_done), arr(ep_final), arr(parked), arr(fell_now),
+                                              success_is_terminal, done, time_out], device=DEV)
+    success = gate_done * ep_final[:, ge.PASSED] * (1 - ep_final[:, ge.FELL]) * (1 - timeout)
+    np.testing.assert_array_equal(success, [0, 1, 0, 0, 0, 0, 0, 0, 0])
+    expected = gate_done * (1 - fell_now) * (1 - timeout * (1 - parked)) * (1 - success_is_terminal * success)
     np.testing.assert_array_equal(done.numpy(), np.maximum(low_done, gate_done))
-    np.testing.assert_array_equal(time_out.numpy(), gate_done * (1 - fell_now) * (1 - timeout * (1 - parked)))
-    np.testing.assert_array_equal(time_out.numpy(), [0, 1, 1, 0, 0, 1, 0, 1, 0])
+    np.testing.assert_array_equal(time_out.numpy(), expected)
+    np.testing.assert_array_equal(time_out.numpy(), [0, 1 - success_is_terminal, 1, 0, 0, 1, 0, 1, 0])
 
 
 # -- events -----------------------------------------------------------------------------------------------------

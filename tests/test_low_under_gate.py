@@ -90,6 +90,25 @@ def test_a_gate_episode_at_its_time_limit_ends_the_low_levels_as_a_failure():
             assert extras["log"] == {}
 
 
+@pytest.mark.parametrize("success_weight", [0.0, 2.0])
+def test_a_success_is_a_time_out_unless_a_success_reward_is_paid_in_its_step(success_weight):
+    """Both worlds staged as passed with their run-out over: the gate episode ends in success at the end of the
+    high-level step (the 5th low-level step). Without a success reward the low level's episode is cut as a time-out
+    (rsl_rl bootstraps it); with one it terminates, so the reward is not counted again through V of that state."""
+    cfg = small_cfg()
+    cfg.record_inner_trace = False
+    cfg.actions.offset = (0.0, 0.0)
+    env = LowUnderGateEnv(cfg, lambda obs: torch.zeros(obs.shape[0], 2), 0.0, success_weight)
+    env.gate.ep_t[:, ge.PASSED] = 1.0
+    env.gate.ep_t[:, ge.SINCE_PASSAGE] = cfg.episode.post_passage_s
+    for t in range(5):
+        _, reward, done, extras = env.step(torch.zeros(2, 12))
+        np.testing.assert_array_equal(done.numpy(), [float(t == 4)] * 2)
+    np.testing.assert_array_equal(extras["log"]["/gate/success"].numpy(), [1.0, 1.0])
+    np.testing.assert_array_equal(extras["time_outs"].numpy(), [float(success_weight == 0.0)] * 2)
+    assert (reward.numpy() > success_weight - 1.0).all()  # the success reward on top of a standing step's terms
+
+
 def test_plain_worlds_park_their_gate_and_keep_the_low_levels_own_command():
     """plain_share 0.5 of 2 worlds: world 0 runs the plain task. Its gate lies PARKED_GATE_SHIFT ahead with a SPEC
     size, and its command is the one its reset sampled (omnidirectional: v_y != 0), while world 1 holds the gate

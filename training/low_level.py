@@ -68,7 +68,7 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
               f"recorded ones):\n  " + "\n  ".join(changed), file=sys.stderr)
     torch.manual_seed(env_cfg.sim.seed)
     env = (LowLevelEnv(env_cfg) if under_gate is None
-           else _under_gate_env(env_cfg, under_gate, gate_contact_weight, gate_success_weight, plain_share))
+           else under_gate_env(env_cfg, under_gate, gate_contact_weight, gate_success_weight, plain_share))
     if resume_from is not None and not fresh_critic:
         _check_critic_size(resume_from, env.get_observations()["critic"].shape[-1], under_gate is not None)
     library = MotionLibrary.load(motions, device=env.device, seed=env_cfg.sim.seed)
@@ -90,8 +90,8 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
     return run_dir
 
 
-def _under_gate_env(env_cfg: LowLevelEnvConfig, high_checkpoint: str, gate_contact_weight: float,
-                    gate_success_weight: float, plain_share: float):
+def under_gate_env(env_cfg: LowLevelEnvConfig, high_checkpoint: str, gate_contact_weight: float,
+                   gate_success_weight: float, plain_share: float):
     """LowUnderGateEnv with the gate policy's interface (offset, limits, o_H) from the config beside it."""
     if not os.path.isfile(high_checkpoint):
         raise FileNotFoundError(f"--under-gate: gate policy checkpoint not found: {high_checkpoint}")
@@ -133,7 +133,8 @@ def add_train_low_args(p) -> None:
                    help=f"with --under-gate: reward per step in contact with the gate (default {GATE_CONTACT_WEIGHT})")
     p.add_argument("--gate-success-weight", type=float, default=0.0,
                    help="with --under-gate: reward in the step whose gate episode ends in success (passage, then the "
-                        "run-out without a fall; default 0)")
+                        "run-out without a fall), which then ends the episode as a termination, not a time-out "
+                        "(default 0)")
     p.add_argument("--plain-share", type=float, default=0.0,
                    help="with --under-gate: share of the worlds that run the plain task meanwhile, their gates parked "
                         "out of reach, so that the fine-tune keeps tracking the commands the gate policy never sends "

@@ -38,7 +38,8 @@ class LowUnderGateEnv:
                  plain_share: float = 0.0):
         """high_policy: o_H (N, 38 or 39) -> a_H (N, 2), frozen (consjump.envs.gate_env.load_high_level_policy).
         gate_contact_weight: added to the low level's reward in each step with robot-gate contact (<= 0).
-        gate_success_weight: added in the step whose gate episode ends in success (>= 0).
+        gate_success_weight: added in the step whose gate episode ends in success (>= 0); when positive, that end
+        terminates the low level's episode instead of timing it out (merge_gate_episode_ends says why).
         plain_share: the share of the worlds (the first ones) that run the plain task with their gate parked."""
         if gate_contact_weight > 0:
             raise ValueError(f"gate_contact_weight is a penalty and must be <= 0, got {gate_contact_weight}")
@@ -103,8 +104,8 @@ class LowUnderGateEnv:
             self._inner = 0
             if self.gate.end_step():
                 wp.launch(ge.merge_gate_episode_ends, self.num_envs, [
-                    self.gate.done, self.gate.ep_final, self.gate.parked, self.low.terminated, self.done,
-                    self.time_out],
+                    self.gate.done, self.gate.ep_final, self.gate.parked, self.low.terminated,
+                    int(self.gate_success_weight > 0.0), self.done, self.time_out],
                     device=self.gate.wp_device)
                 wp.launch(ge.add_gate_success_reward, self.num_envs, [
                     self.gate.done, self.gate.ep_final, self.gate_success_weight, wp.from_torch(reward)],
