@@ -66,7 +66,7 @@ def run_train_high(args) -> int:
     run_dir = train_high(low, cfg, runner_cfg, args.max_iterations, log_root=args.log_root,
                          run_name=args.run_name, resume_from=resume_from,
                          action_std=args.reset_action_std, fresh_critic=args.fresh_critic,
-                         critic_warmup=args.critic_warmup)
+                         critic_warmup=args.critic_warmup, frozen_normalizer=args.freeze_actor_normalizer)
     if run_dir is not None:
         print(f"run folder: {run_dir}")
     return 0

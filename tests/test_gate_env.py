@@ -252,7 +252,7 @@ def test_two_iteration_training_writes_and_resumes(low_ckpt, tmp_path):
                                  "--resume", "--log-root", str(tmp_path), "--run-name", "r",
                                  "--runner-set", "num_steps_per_env=4", "--runner-set", "algorithm.num_mini_batches=1",
                                  "--reset-action-std", "0.3", "0.2", "--symmetry", "mirror-loss",
-                                 "--mirror-loss-coeff", "0.5"])
+                                 "--mirror-loss-coeff", "0.5", "--freeze-actor-normalizer"])
     assert args.func(args) == 0
     resumed = [d for d in os.listdir(tmp_path) if d.endswith("_r")]
     assert len(resumed) == 1
@@ -260,6 +260,12 @@ def test_two_iteration_training_writes_and_resumes(low_ckpt, tmp_path):
     assert ckpt2["iter"] == 2
     resumed_cfg = json.load(open(tmp_path / resumed[0] / "config.json"))
     assert resumed_cfg["resumed_from"].endswith("model_1.pt") and resumed_cfg["reset_action_std"] == [0.3, 0.2]
+    assert resumed_cfg["frozen_actor_normalizer"] is True
+    # the actor's input scaling is model_1's, bit for bit; the critic's learnt on from the resumed iteration
+    for key in ("_mean", "_var", "count"):
+        name = f"obs_normalizer.{key}"
+        assert torch.equal(ckpt2["actor_state_dict"][name], ckpt["actor_state_dict"][name]), name
+    assert ckpt2["critic_state_dict"]["obs_normalizer.count"] > ckpt["critic_state_dict"]["obs_normalizer.count"]
     assert resumed_cfg["runner"]["algorithm"]["symmetry_cfg"] == symmetry_cfg("mirror-loss", 0.5)
     # the noise was reset before the one PPO iteration, which moves it by at most a few learning-rate steps
     std = ckpt2["actor_state_dict"]["distribution.std_param"]

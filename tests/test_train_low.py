@@ -85,6 +85,33 @@ def test_min_action_std_floors_the_noise_the_policy_samples_with(first_run, caps
     assert sorted(os.listdir(root)) == runs  # refused before a run folder was made
 
 
+def test_freeze_actor_normalizer_keeps_the_checkpoints_input_scaling(first_run, capsys):
+    """With --freeze-actor-normalizer a resumed run's actor normalises its inputs as the checkpoint did, while its
+    weights and the critic's normaliser learn on; without it the actor's running mean moves with the new rollouts."""
+    root, run = first_run
+    start = os.path.join(run, "model_1.pt")
+    before = torch.load(start, weights_only=True)
+    for frozen in (True, False):
+        name = f"frozen{frozen}"
+        assert main(["train", "low", "--num-envs", "8", "--max-iterations", "1", "--log-root", root, "--checkpoint",
+                     start, "--run-name", name, "--runner-set", "save_interval=1"]
+                    + ["--freeze-actor-normalizer"] * frozen) == 0
+        (folder,) = glob.glob(os.path.join(root, f"*_{name}"))
+        assert json.load(open(os.path.join(folder, "config.json")))["frozen_actor_normalizer"] is frozen
+        after = torch.load(os.path.join(folder, "model_2.pt"), weights_only=True)
+        actor0, actor1 = before["actor_state_dict"], after["actor_state_dict"]
+        assert not torch.equal(actor0["mlp.0.weight"], actor1["mlp.0.weight"])
+        assert torch.equal(actor0["obs_normalizer._mean"], actor1["obs_normalizer._mean"]) is frozen
+        assert bool(actor1["obs_normalizer.count"] == actor0["obs_normalizer.count"]) is frozen
+        assert after["critic_state_dict"]["obs_normalizer.count"] > before["critic_state_dict"]["obs_normalizer.count"]
+    runs = sorted(os.listdir(root))
+    capsys.readouterr()
+    assert main(["train", "low", "--num-envs", "8", "--max-iterations", "1", "--log-root", root,
+                 "--freeze-actor-normalizer"]) == 2
+    assert "--freeze-actor-normalizer keeps a checkpoint's input scaling: give --checkpoint" in capsys.readouterr().err
+    assert sorted(os.listdir(root)) == runs  # refused before a run folder was made
+
+
 def test_resume_without_runs_fails_clearly(tmp_path, capsys):
     assert main(["train", "low", "--resume", "--log-root", str(tmp_path)]) == 2
     assert "no run with a model_<it>.pt" in capsys.readouterr().err

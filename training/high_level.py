@@ -58,13 +58,14 @@ def train_high(
     action_std: list[float] | None = None,
     fresh_critic: bool = False,
     critic_warmup: int = 0,
+    frozen_normalizer: bool = False,
 ) -> str | None:
     """Train (or resume from a checkpoint into a new run folder); returns the run folder (None on ranks > 0 of a
     multi-GPU run, which write nothing). Ctrl-C or SIGTERM saves model_<it>.pt of the iteration reached before it
-    stops."""
+    stops. frozen_normalizer: the actor's observation normaliser stays as resume_from left it."""
     if max_iterations <= 0:
         raise ValueError(f"--max-iterations must be positive, got {max_iterations}")
-    check_resume_options(resume_from, fresh_critic, critic_warmup)
+    check_resume_options(resume_from, fresh_critic, critic_warmup, frozen_normalizer)
     if resume_from is not None and not os.path.isfile(resume_from):
         raise FileNotFoundError(f"checkpoint to resume not found: {resume_from}")
     if resume_from is not None and not fresh_critic:
@@ -78,7 +79,8 @@ def train_high(
                             {"env": dataclasses.asdict(env.cfg), "runner": runner_cfg,
                              "low_checkpoint": os.path.abspath(low_checkpoint), "resumed_from": resume_from,
                              "reset_action_std": action_std, "fresh_critic": fresh_critic,
-                             "critic_warmup": critic_warmup, "max_iterations": max_iterations})
+                             "critic_warmup": critic_warmup, "frozen_actor_normalizer": frozen_normalizer,
+                             "max_iterations": max_iterations})
     runner = AtomicOnPolicyRunner(env, runner_cfg, log_dir=run_dir, device=str(env.device))
-    learn(runner, run_dir, max_iterations, resume_from, action_std, fresh_critic, critic_warmup)
+    learn(runner, run_dir, max_iterations, resume_from, action_std, fresh_critic, critic_warmup, frozen_normalizer)
     return run_dir

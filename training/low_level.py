@@ -47,19 +47,20 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
               resume_from: str | None = None, action_std: list[float] | None = None,
               under_gate: str | None = None, gate_contact_weight: float = GATE_CONTACT_WEIGHT,
               gate_success_weight: float = 0.0, plain_share: float = 0.0,
-              fresh_critic: bool = False, critic_warmup: int = 0) -> str | None:
+              fresh_critic: bool = False, critic_warmup: int = 0, frozen_normalizer: bool = False) -> str | None:
     """Train (or resume from a checkpoint into a new run folder); returns the run folder (None on ranks > 0 of a
     multi-GPU run, which write nothing). env_cfg.sim holds this process's device and seed. under_gate: a gate
     policy checkpoint; the low level then learns under its commands, with gate_contact_weight per contact step and
     gate_success_weight per gate episode that ends in success, while a plain_share of the worlds runs the plain task
     with their gates parked (LowUnderGateEnv).
     fresh_critic: keep the actor and discriminator of resume_from, start the critic anew (a plain low level's
-    critic under the gate, whose critic also sees o_H); critic_warmup: iterations that train the critic alone first."""
+    critic under the gate, whose critic also sees o_H); critic_warmup: iterations that train the critic alone first;
+    frozen_normalizer: the actor's observation normaliser stays as resume_from left it (freeze_actor_normalizer)."""
     if iterations <= 0:
         raise ValueError(f"--max-iterations must be positive, got {iterations}")
     if resume_from is not None and not os.path.isfile(resume_from):
         raise FileNotFoundError(f"checkpoint to resume not found: {resume_from}")
-    check_resume_options(resume_from, fresh_critic, critic_warmup)
+    check_resume_options(resume_from, fresh_critic, critic_warmup, frozen_normalizer)
     if plain_share and under_gate is None:
         raise ValueError(f"--plain-share {plain_share} needs --under-gate: without it every world runs the plain task")
     env_cfg.validate()
@@ -82,11 +83,12 @@ def train_low(env_cfg: LowLevelEnvConfig, runner_cfg: dict, iterations: int, *, 
                              "under_gate": None if under_gate is None else _under_gate_record(env, under_gate),
                              "motion_clips": library.names, "reference_init": reference_init,
                              "resumed_from": resume_from, "reset_action_std": action_std, "fresh_critic": fresh_critic,
-                             "critic_warmup": critic_warmup, "max_iterations": iterations})
+                             "critic_warmup": critic_warmup, "frozen_actor_normalizer": frozen_normalizer,
+                             "max_iterations": iterations})
     runner = AtomicOnPolicyRunner(env, runner_cfg, log_dir=run_dir, device=str(env.device))
     gen = torch.Generator(device=env.device).manual_seed(env_cfg.sim.seed + 1)
     runner.alg.set_reference_sampler(functools.partial(library.sample_amp_pairs, dt=env.control_dt, generator=gen))
-    learn(runner, run_dir, iterations, resume_from, action_std, fresh_critic, critic_warmup)
+    learn(runner, run_dir, iterations, resume_from, action_std, fresh_critic, critic_warmup, frozen_normalizer)
     return run_dir
 
 
@@ -159,7 +161,7 @@ def run_train_low(args) -> int:
                         gate_contact_weight=args.gate_contact_weight,
                         gate_success_weight=args.gate_success_weight, plain_share=args.plain_share,
                         fresh_critic=args.fresh_critic,
-                        critic_warmup=args.critic_warmup)
+                        critic_warmup=args.critic_warmup, frozen_normalizer=args.freeze_actor_normalizer)
     if run_dir is not None:
         print(f"run folder: {run_dir}")
     return 0

@@ -180,14 +180,32 @@ def set_action_std(runner, std: list[float]) -> None:
 FRESH_CRITIC_LOAD = {"actor": True, "critic": False, "optimizer": False, "actor_optimizer": True, "iteration": True}
 
 
-def check_resume_options(resume_from: str | None, fresh_critic: bool, critic_warmup: int) -> None:
-    """Refuse --fresh-critic and --critic-warmup without a checkpoint to resume (trainers call it before they make
-    a run folder, so a refused command leaves none behind)."""
+def check_resume_options(resume_from: str | None, fresh_critic: bool, critic_warmup: int,
+                         frozen_normalizer: bool = False) -> None:
+    """Refuse --fresh-critic, --critic-warmup and --freeze-actor-normalizer without a checkpoint to resume (trainers
+    call it before they make a run folder, so a refused command leaves none behind)."""
     check_warmup_iterations(critic_warmup)
     if fresh_critic and resume_from is None:
         raise ValueError("--fresh-critic keeps the actor of a checkpoint: give --checkpoint or --resume")
     if critic_warmup and resume_from is None:
         raise ValueError("--critic-warmup trains a critic for a checkpoint's actor: give --checkpoint or --resume")
+    if frozen_normalizer and resume_from is None:
+        raise ValueError("--freeze-actor-normalizer keeps a checkpoint's input scaling: give --checkpoint or --resume")
+
+
+def freeze_actor_normalizer(runner) -> None:
+    """Stop the actor's running observation normaliser where the loaded checkpoint left it (rsl_rl's `until`).
+
+    Why: a fine-tune on a narrower task moves the running mean and std towards that task's inputs, which re-maps
+    every input of the skill the weights learnt. Under the gate policy's fast forward commands the v_x command's mean
+    rose by 0.125 of its std in 1225 iterations at 4096 worlds, and the shipped weights with that normaliser tracked
+    v_x with 0.117 m/s error instead of 0.063 (TRAINING.md, session 52). The critic's normaliser keeps learning: its
+    inputs' scale shapes no skill."""
+    actor = runner.alg.actor
+    if not getattr(actor, "obs_normalization", False):
+        raise ValueError("--freeze-actor-normalizer: this actor has no observation normaliser")
+    norm = actor.obs_normalizer
+    norm.until = int(norm.count)
 
 
 def _interrupt(signum, frame):
@@ -210,13 +228,15 @@ def on_sigterm(handler):
 
 
 def learn(runner, run_dir: str | None, iterations: int, resume_from: str | None,
-          action_std: list[float] | None = None, fresh_critic: bool = False, critic_warmup: int = 0) -> None:
+          action_std: list[float] | None = None, fresh_critic: bool = False, critic_warmup: int = 0,
+          frozen_normalizer: bool = False) -> None:
     """runner.learn with resume (the loaded iteration is not repeated) and a checkpoint on Ctrl-C or SIGTERM into
     run_dir (rank 0's; None on the other ranks, which stop without saving). Every rank loads resume_from, so all
     start alike; action_std, if given, then replaces the policy's action noise (set_action_std); fresh_critic keeps
     only the actor of resume_from (FRESH_CRITIC_LOAD, and an AMP runner's discriminator), for a critic trained on
-    other rewards or inputs; critic_warmup: the first that many iterations train the critic alone (critic_warmup.py)."""
-    check_resume_options(resume_from, fresh_critic, critic_warmup)
+    other rewards or inputs; critic_warmup: the first that many iterations train the critic alone (critic_warmup.py);
+    frozen_normalizer: the actor's observation normaliser stays as loaded (freeze_actor_normalizer)."""
+    check_resume_options(resume_from, fresh_critic, critic_warmup, frozen_normalizer)
     if str(runner.device).startswith("cuda"):
         # TF32 matmuls: the PPO and discriminator updates are most of an iteration's time on the GPU, and RL
         # gradients do not need full FP32 mantissas (Isaac Lab's trainers leave this to the user; we choose it).
@@ -230,6 +250,8 @@ def learn(runner, run_dir: str | None, iterations: int, resume_from: str | None,
         runner.current_learning_iteration += 1
     if action_std is not None:
         set_action_std(runner, action_std)
+    if frozen_normalizer:
+        freeze_actor_normalizer(runner)
     if critic_warmup:
         add_critic_warmup(runner.alg, critic_warmup, runner.cfg["algorithm"]["learning_rate"])
     try:
@@ -274,6 +296,10 @@ def add_common_train_args(p, log_root: str, set_help: str) -> None:
                    help="with --checkpoint or --resume: the first N iterations train the critic alone (actor and "
                         "discriminator held, value loss unclipped, learning rate fixed), so that PPO's first actor "
                         "steps follow a fitted critic; use it with --fresh-critic")
+    p.add_argument("--freeze-actor-normalizer", action="store_true",
+                   help="with --checkpoint or --resume: the actor's observation normaliser keeps the checkpoint's "
+                        "mean and std (the critic's learns on), so a fine-tune on a narrower task does not re-map "
+                        "the inputs of the skill it starts from; give it at every resume of such a run")
     p.add_argument("--runner-set", action="append", default=[], metavar="KEY.SUB=VALUE",
                    help="rsl_rl runner config override, e.g. algorithm.learning_rate=5e-4")
 
