@@ -161,6 +161,9 @@ def test_a_stop_signal_saves_the_current_iteration(tmp_path, sig):
 
     runner = SimpleNamespace(device="cpu", current_learning_iteration=0, learn=stopped_learn, save=saved.append)
     before = signal.signal(signal.SIGTERM, outside_learn)
+    # Python's own Ctrl-C handler, which a process started in the background of a shell script lacks (bash has it
+    # ignore SIGINT there); learn relies on it for SIGINT as `timeout -s INT` sends it
+    before_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         learn(runner, str(tmp_path), 100, None)
         assert saved == [os.path.join(str(tmp_path), "model_12.pt")]
@@ -169,3 +172,4 @@ def test_a_stop_signal_saves_the_current_iteration(tmp_path, sig):
         assert len(saved) == 1
     finally:
         signal.signal(signal.SIGTERM, before)
+        signal.signal(signal.SIGINT, before_int)
