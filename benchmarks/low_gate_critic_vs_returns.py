@@ -82,7 +82,7 @@ def main() -> None:
             print(f"{name:24s} fewer than two steps")
             continue
         vm, gm = v[mask], g[mask]
-        v_pct, g_pct = (np.percentile(x, [5, 50, 95]).round(1) for x in (vm, gm))
+        v_pct, g_pct = (" / ".join(f"{q:.1f}" for q in np.percentile(x, [5, 50, 95])) for x in (vm, gm))
         print(f"{name:24s} n {mask.sum():6d}  V mean {vm.mean():8.2f} (5/50/95% {v_pct})  G mean {gm.mean():8.2f} "
               f"(5/50/95% {g_pct})  mean |V - G| {np.abs(vm - gm).mean():7.2f}")
 
