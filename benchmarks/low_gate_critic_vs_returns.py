@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 from consjump.config import LowLevelEnvConfig, apply_overrides
+from consjump.envs.gate_env import succeeded
 from consjump.envs.sim import quiet_warp
 from consjump.kernels import gate_events as ge
 from consjump.training.checkpoints import AtomicOnPolicyRunner
@@ -67,7 +68,7 @@ def main() -> None:
             columns["done"].append(done.float())
             # a gate episode's end is settled in the last low-level step of a high-level step
             final = env.gate.ep_final_t
-            success = final[:, ge.PASSED] * (1 - final[:, ge.FELL]) * (1 - final[:, ge.TIMEOUT]) > 0
+            success = succeeded(final[:, ge.PASSED], final[:, ge.FELL], final[:, ge.TIMEOUT]) > 0
             settled = t % env.cfg.decimation == env.cfg.decimation - 1
             columns["success_end"].append(done.bool() & env.gate.done_t.bool() & success & settled)
     v, r, d, passed, success_end = (torch.stack(columns[k]).numpy() for k in

@@ -10,7 +10,8 @@ it could not foresee the contact penalty (with the low level's 48 inputs alone, 
 ~1,500, against ~5 for the same checkpoint without gates). A plain low-level checkpoint therefore resumes here with
 --fresh-critic. A fall ends the low level's episode (termination), and so does a gate episode that reached its time
 limit; the other gate episode ends (passage and run-out, miss, the end of the step in which the robot fell) are
-time-outs for it, unless the robot fell in that very step.
+time-outs for it, unless the robot fell in that very step, or the end is a success that pays gate_success_weight,
+which terminates (bootstrapped, a success raised its own target: TRAINING.md, session 52).
 
 A share of the worlds may rehearse the plain task instead (plain_share): their gate is parked out of reach and the
 low level's own sampler gives their commands (at each reset, omnidirectional), so that the fine-tune does not forget
