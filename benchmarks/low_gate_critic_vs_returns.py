@@ -3,10 +3,11 @@ under the frozen gate policy against the Monte Carlo discounted returns that fol
 style reward AMPPPO adds), split by where the world stood: before the passage, in the post-passage run-out, and the
 step that ends a success.
 
-Why: `train low --under-gate` ends a success (passage, then the run-out without a fall) as a time-out, which rsl_rl
-bootstraps with gamma * V of the state before it, and pays --gate-success-weight in that same step. So each success
-raises its own target, as the gate policy's success end did before session 14 (gate_critic_vs_returns.py), with a
-fixed point near weight / (1 - gamma). The returns here end at the episode's end, as a terminated success would.
+Why: until session 52 `train low --under-gate` ended a success (passage, then the run-out without a fall) as a
+time-out, which rsl_rl bootstraps with gamma * V of the state before it, and paid --gate-success-weight in that same
+step. So each success raised its own target, as the gate policy's success end did before session 14
+(gate_critic_vs_returns.py), with a fixed point near weight / (1 - gamma). A success now terminates; this measure
+shows whether a critic trained either way stays near its returns, which end at the episode's end.
 
 usage: python benchmarks/low_gate_critic_vs_returns.py [LOW] [--under-gate HIGH] [--gate-success-weight W]
        [--num-envs N] [--steps T] [--seed S] [--set SECTION.FIELD=VALUE ...]
