@@ -208,8 +208,9 @@ def merge_gate_episode_ends(gate_done: wp.array(dtype=float), gate_ep_final: wp.
     level to stay against the frame, TRAINING.md session 43); passage with run-out and a miss end it as a time-out,
     unless the robot fell in this very step. With success_is_terminal (a success reward is paid in that step) a
     success terminates: rsl_rl bootstraps a time-out with gamma * V of the state before it, whose value counts the
-    reward paid there, so each success raised its own target (the shipped critic: V ~450 where the returns were ~90,
-    TRAINING.md session 52). With a parked gate the time limit is only a time-out: there was no gate to be late for."""
+    reward paid there, so each success raised its own target (the shipped low level's critic: V 490 at a success's
+    last step, where the return was 99.6; TRAINING.md session 52). With a parked gate the time limit is only a
+    time-out: there was no gate to be late for."""
     w = wp.tid()
     if gate_done[w] != 0.0:
         done[w] = 1.0
