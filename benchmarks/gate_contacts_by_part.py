@@ -102,7 +102,7 @@ def probe_random_gates(checkpoint: str, low: str | None, episodes: int, seed: in
     with wp.ScopedDevice("cpu"):
         stats, _ = first_episodes(env, high, obs, probe.after_step)
     col = {name: stats[:, i].numpy() for i, name in enumerate(STAT_NAMES)}
-    col["success"] = succeeded(col["passed"], col["fell"], col["timeout"]) == 1.0
+    col["success"] = succeeded(col["cleared"], col["fell"], col["timeout"]) == 1.0
     return probe, spec, col, low_path
 
 

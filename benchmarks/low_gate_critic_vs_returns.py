@@ -69,7 +69,7 @@ def main() -> None:
             columns["done"].append(done.float())
             # a gate episode's end is settled in the last low-level step of a high-level step
             final = env.gate.ep_final_t
-            success = succeeded(final[:, ge.PASSED], final[:, ge.FELL], final[:, ge.TIMEOUT]) > 0
+            success = succeeded(final[:, ge.CLEARED], final[:, ge.FELL], final[:, ge.TIMEOUT]) > 0
             settled = t % env.cfg.decimation == env.cfg.decimation - 1
             columns["success_end"].append(done.bool() & env.gate.done_t.bool() & success & settled)
     v, r, d, passed, success_end = (torch.stack(columns[k]).numpy() for k in

@@ -8,7 +8,7 @@ from pathlib import Path
 import torch
 
 from consjump.envs.gate_env import GateEnv, gate_env_config, load_high_level_policy
-from consjump.evaluation.gate_suites import build_suite, episode_outcome, first_episodes
+from consjump.evaluation.gate_suites import build_suite, episode_outcome, first_episodes, stuck
 from consjump.kernels import gate_events as ge
 from consjump.policy import load_low_level_policy, torch_device
 from consjump.rollout import ModelDescription, PolicyGroup, RolloutRecorder, event_mask, sim_step_arrays
@@ -70,7 +70,8 @@ def print_rows(rows: list[dict]) -> None:
           f"{'airborne (s)':>12}")
     for i, r in enumerate(rows):
         x, y, z, _, l_in, _ = r["gate"]
-        result = "success" if r["success"] else ("fall" if r["fell"] else ("miss" if r["missed"] else "timeout"))
+        result = "success" if r["success"] else ("fall" if r["fell"] else ("miss" if r["missed"] else
+                                                  ("stuck" if stuck(r) else "timeout")))
         print(f"{i:>4}  {x:5.2f} {y:6.2f} {z:5.2f} {l_in:5.2f}  {result:8} {int(r['collisions']):>10} "
               f"{r['airborne_time']:12.2f}")
     print(f"{sum(r['success'] for r in rows)}/{len(rows)} gates passed")

@@ -56,7 +56,8 @@ REWARD_TERMS = (
     # to walk at 1 m/s into the frame. The weight pays for a bound over the longest approach (6 m at 2 m/s, ~30
     # steps); with 300 the first passes (5% of episodes) were unlearnt for slower walking. 0.0: SPEC's table.
     ("passage", 1000.0),
-    # 1 on the high-level step that ends the post-passage run without a fall (the episode's success), else 0. Our
+    # 1 on the high-level step that ends the post-passage run with the frame cleared and no fall (the episode's
+    # success), else 0. Our
     # addition: paid at passage alone, the policy learnt to crash through the frame and fall behind it (23% success
     # of 1000 gates; 8 of 16 lateral trials passed and fell); paid only here, success was too rare to keep the
     # policy attempting (it stalled at the frame until the time limit in 62% of episodes, TRAINING.md). 0.0: SPEC.
@@ -71,6 +72,7 @@ NUM_REWARDS = len(REWARD_TERMS)
 # Episode columns (float). Flags are 0/1.
 EP_NAMES = (
     "passed",  # base centre crossed the gate plane inside the inner square
+    "cleared",  # after passage, the whole robot got past the frame's far face (frame_cleared)
     "missed",  # base centre crossed the gate plane outside the inner square
     "fell",  # low-level termination (fall or non-finite state)
     "timeout",  # episode length limit
@@ -94,7 +96,7 @@ EP_NAMES = (
 )
 NUM_EP = len(EP_NAMES)
 NUM_STATS = EP_NAMES.index("ended")
-(PASSED, MISSED, FELL, TIMEOUT, COLLISIONS, CONTACT_TIME, AIRBORNE, TAKE_OFF, PEAK_SPEED, MIN_CLEARANCE, CROSS_Y,
+(PASSED, CLEARED, MISSED, FELL, TIMEOUT, COLLISIONS, CONTACT_TIME, AIRBORNE, TAKE_OFF, PEAK_SPEED, MIN_CLEARANCE, CROSS_Y,
  CROSS_Z, TIME, ENDED, IN_CONTACT, AIR_RUN, AIR_START_X, SINCE_PASSAGE, PASSAGE_PAID,
  COLLISIONS_PAID) = range(NUM_EP)
 CLEARANCE_INIT = 1.0e3
@@ -183,9 +185,9 @@ def add_gate_contact_penalty(gate_contact_points: wp.array(dtype=int), non_finit
 
 @wp.func
 def ended_in_success(gate_ep_final: wp.array2d(dtype=float), w: int) -> float:
-    """1 for a gate episode that ended in success (passage, then the run-out without a fall or the time limit:
+    """1 for a gate episode that ended in success (passage, the frame cleared, no fall or time limit:
     gate_env.succeeded), else 0."""
-    return gate_ep_final[w, PASSED] * (1.0 - gate_ep_final[w, FELL]) * (1.0 - gate_ep_final[w, TIMEOUT])
+    return gate_ep_final[w, CLEARED] * (1.0 - gate_ep_final[w, FELL]) * (1.0 - gate_ep_final[w, TIMEOUT])
 
 
 @wp.kernel
@@ -240,6 +242,24 @@ def frame_distance(gate: wp.array2d(dtype=float), w: int, p: wp.vec3) -> float:
     return d
 
 
+@wp.func
+def frame_cleared(joint_q: wp.array(dtype=float), foot_pos_world: wp.array2d(dtype=wp.vec3), foot_radius: float,
+                  trunk_half_length: float, gate: wp.array2d(dtype=float), w: int) -> bool:
+    """The whole robot is past the frame's far face (gate x + thickness / 2): the trunk's rear end and every foot,
+    less its radius. Passage alone (the base centre through the opening) also counted a robot that stopped with its
+    front half through and its rear legs behind the lower bar, as the shipped pair did in 94% of its successes
+    (TRAINING.md, session 56); the legs lie between the trunk's rear end and the feet, so these points suffice."""
+    far = gate[w, 0] + 0.5 * gate[w, 5]
+    rear = base_pos(joint_q, w) - trunk_half_length * base_heading(joint_q, w)
+    behind = int(0)
+    if rear[0] <= far:
+        behind = 1
+    for k in range(4):
+        if foot_pos_world[w, k][0] - foot_radius <= far:
+            behind = 1
+    return behind == 0
+
+
 @wp.kernel
 def inner_step_events(
     joint_q: wp.array(dtype=float),
@@ -250,6 +270,7 @@ def inner_step_events(
     all_feet_air: wp.array(dtype=float),
     foot_pos_world: wp.array2d(dtype=wp.vec3),
     foot_radius: float,
+    trunk_half_length: float,
     gate: wp.array2d(dtype=float),
     control_dt: float,
     post_passage_s: float,
@@ -318,6 +339,8 @@ def inner_step_events(
                 ep[w, ENDED] = 1.0
     elif ep[w, PASSED] != 0.0:
         ep[w, SINCE_PASSAGE] += control_dt
+        if frame_cleared(joint_q, foot_pos_world, foot_radius, trunk_half_length, gate, w):
+            ep[w, CLEARED] = 1.0
         if ep[w, SINCE_PASSAGE] >= post_passage_s - 0.5 * control_dt:
             ep[w, ENDED] = 1.0
     prev_pos[w] = p
@@ -369,7 +392,7 @@ def end_step(
         passage = 1.0
         ep[w, PASSAGE_PAID] = 1.0
     landing = float(0.0)
-    if ep[w, PASSED] != 0.0 and ep[w, ENDED] != 0.0 and ep[w, FELL] == 0.0:
+    if ep[w, CLEARED] != 0.0 and ep[w, ENDED] != 0.0 and ep[w, FELL] == 0.0:
         landing = 1.0  # the episode ends on this step, so this pays once
     collisions = ep[w, COLLISIONS] - ep[w, COLLISIONS_PAID]
     ep[w, COLLISIONS_PAID] = ep[w, COLLISIONS]

@@ -25,6 +25,7 @@ THIGH_OFFSET_Y = np.array([0.083, -0.083, 0.083, -0.083])  # hip joint -> thigh 
 THIGH_LENGTH = 0.25
 CALF_LENGTH = 0.25
 FOOT_RADIUS = 0.0265
+TRUNK_HALF_LENGTH = 0.3235  # the trunk's collision box, half its length along x (assets/aliengo.xml)
 
 # Mass of the whole robot in the URDF (trunk 9.041 + imu 0.001 + 4 x (hip, thigh, calf, foot)).
 TOTAL_MASS = 20.638

@@ -386,11 +386,11 @@ def test_cli_train_high_resumes_with_the_command_mapping_the_checkpoint_was_trai
     assert overridden["actions"]["offset"] == [1.3, 0.0] and overridden["decimation"] == 4
 
 
-def test_success_needs_the_post_passage_run_to_end_without_a_fall():
+def test_success_needs_the_frame_cleared_and_the_post_passage_run_to_end_without_a_fall():
     from consjump.envs.gate_env import succeeded
 
-    passed, fell, timeout = (np.array(x, np.float32) for x in ([1, 1, 1, 0], [0, 1, 0, 0], [0, 0, 1, 1]))
-    np.testing.assert_array_equal(succeeded(passed, fell, timeout), [1, 0, 0, 0])
+    cleared, fell, timeout = (np.array(x, np.float32) for x in ([1, 1, 1, 0], [0, 1, 0, 0], [0, 0, 1, 0]))
+    np.testing.assert_array_equal(succeeded(cleared, fell, timeout), [1, 0, 0, 0])
     assert succeeded(torch.tensor(1.0), torch.tensor(0.0), torch.tensor(0.0)) == 1.0
 
 
@@ -506,18 +506,21 @@ def test_suites_are_seeded_and_shaped_as_specified():
 def test_outcomes_binned_by_lower_bar_height():
     from consjump.evaluation.gate_suites import by_lower_bar
 
-    def row(cz, l_in, success=False, fell=0.0, missed=0.0, timeout=0.0):
+    def row(cz, l_in, success=False, fell=0.0, missed=0.0, timeout=0.0, passed=None):
+        passed = float(not missed) if passed is None else passed
         return {"gate": [3.0, 0.0, cz, l_in + 0.2, l_in, 0.05], "success": success, "fell": fell, "missed": missed,
-                "timeout": timeout}
+                "timeout": timeout, "passed": passed, "cleared": float(success)}
 
-    # lower edges 0.27, 0.28 -> bin [0.25, 0.3); 0.12 -> [0.1, 0.15); 0.30 exactly -> [0.3, 0.35)
-    rows = [row(0.55, 0.56, success=True), row(0.58, 0.60, fell=1.0), row(0.50, 0.76, missed=1.0),
-            row(0.60, 0.60, timeout=1.0)]
+    # lower edges 0.27, 0.28, 0.28 -> bin [0.25, 0.3); 0.12 -> [0.1, 0.15); 0.30 exactly -> [0.3, 0.35); the third
+    # passed but its run-out ended in the frame (stuck), the fifth's time ran out before the plane
+    rows = [row(0.55, 0.56, success=True), row(0.58, 0.60, fell=1.0), row(0.57, 0.58), row(0.50, 0.76, missed=1.0),
+            row(0.60, 0.60, timeout=1.0, passed=0.0)]
     bins = by_lower_bar(rows)
     assert [b["lower_bar_m"] for b in bins] == [[0.1, 0.15], [0.25, 0.3], [0.3, 0.35]]
-    assert [b["episodes"] for b in bins] == [1, 2, 1]
-    assert [b["success_rate"] for b in bins] == [0.0, 0.5, 0.0]
-    assert [(b["falls"], b["misses"], b["timeouts"]) for b in bins] == [(0, 1, 0), (1, 0, 0), (0, 0, 1)]
+    assert [b["episodes"] for b in bins] == [1, 3, 1]
+    assert [b["success_rate"] for b in bins] == [0.0, pytest.approx(1 / 3), 0.0]
+    assert [(b["falls"], b["misses"], b["timeouts"], b["stuck"]) for b in bins] == [(0, 1, 0, 0), (1, 0, 0, 1),
+                                                                                    (0, 0, 1, 0)]
 
 
 def test_success_interval_is_the_wilson_score_interval():
@@ -533,7 +536,8 @@ def test_success_interval_is_the_wilson_score_interval():
     np.testing.assert_allclose(wilson_interval(0, 10), (0.0, z * z / (10 + z * z)), atol=1e-12)
     np.testing.assert_allclose(wilson_interval(50, 100), (0.40383, 0.59617), atol=5e-6)
     assert wilson_interval(16, 16)[1] == 1.0
-    rows = [{"success": s, "fell": 0.0, "missed": float(not s), "timeout": 0.0} for s in (True, True, False, True)]
+    rows = [{"success": s, "fell": 0.0, "missed": float(not s), "timeout": 0.0, "passed": float(s), "cleared": float(s)}
+            for s in (True, True, False, True)]
     assert outcome_counts(rows)["success_rate_ci95"] == pytest.approx(list(wilson_interval(3, 4)))
     with pytest.raises(ValueError, match="at least one episode, got 0"):
         wilson_interval(0, 0)
@@ -543,8 +547,8 @@ def test_passes_in_flight_count_only_crossings_with_a_take_off():
     from consjump.evaluation.gate_suites import approach_bin_names, summarise
 
     def row(passed, take_off, success):
-        return {"gate": [3.0, 0.0, 0.55, 0.8, 0.6, 0.05], "passed": passed, "take_off_distance": take_off,
-                "success": success, "fell": float(passed and not success), "missed": float(not passed),
+        return {"gate": [3.0, 0.0, 0.55, 0.8, 0.6, 0.05], "passed": passed, "cleared": float(success),
+                "take_off_distance": take_off, "success": success, "fell": float(passed and not success), "missed": float(not passed),
                 "timeout": 0.0, "collisions": 0.0, "contact_time": 0.0, "airborne_time": 0.3, "peak_speed": 2.0,
                 "min_clearance": 0.01, "v_x_cmd_by_distance": empty, "speed_by_distance": empty}
 
@@ -562,7 +566,7 @@ def test_passes_binned_by_where_the_leap_began():
     from consjump.evaluation.gate_suites import by_take_off
 
     def row(passed, take_off, success):
-        return {"passed": passed, "take_off_distance": take_off, "success": success,
+        return {"passed": passed, "cleared": float(success), "take_off_distance": take_off, "success": success,
                 "fell": float(passed and not success), "missed": float(not passed), "timeout": 0.0}
 
     # leaps from 0.05 (bin [0, 0.2)), 0.25 and 0.39 ([0.2, 0.4)), 0.61 m ([0.6, 0.8)) and -0.1 m ([-0.2, 0)) before

@@ -122,17 +122,19 @@ def test_gate_contact_penalty_charges_each_contact_step_of_a_finite_world(rng):
 
 
 def test_gate_success_reward_pays_the_step_that_ends_a_successful_episode(rng):
-    """Worlds: no end; success; a miss; passage then a fall; passage cut by the time limit; a pass not yet ended."""
-    gate_done = np.array([0, 1, 1, 1, 1, 0], np.float32)
-    ep_final = np.zeros((6, ge.NUM_EP), np.float32)
-    ep_final[:, ge.PASSED] = [0, 1, 0, 1, 1, 1]
-    ep_final[:, ge.FELL] = [0, 0, 0, 1, 0, 0]
-    ep_final[:, ge.TIMEOUT] = [0, 0, 0, 0, 1, 0]
-    reward = rng.normal(size=6).astype(np.float32)
+    """Worlds: no end; success; a miss; passage then a fall; passage cut by the time limit; a pass not yet ended;
+    a pass whose run-out ended with the robot still in the frame (stuck)."""
+    gate_done = np.array([0, 1, 1, 1, 1, 0, 1], np.float32)
+    ep_final = np.zeros((7, ge.NUM_EP), np.float32)
+    ep_final[:, ge.PASSED] = [0, 1, 0, 1, 1, 1, 1]
+    ep_final[:, ge.CLEARED] = [0, 1, 0, 1, 1, 1, 0]
+    ep_final[:, ge.FELL] = [0, 0, 0, 1, 0, 0, 0]
+    ep_final[:, ge.TIMEOUT] = [0, 0, 0, 0, 1, 0, 0]
+    reward = rng.normal(size=7).astype(np.float32)
     reward_wp = arr(reward)
-    wp.launch(ge.add_gate_success_reward, 6, [arr(gate_done), arr(ep_final), 2.5, reward_wp], device=DEV)
-    success = gate_done * ep_final[:, ge.PASSED] * (1 - ep_final[:, ge.FELL]) * (1 - ep_final[:, ge.TIMEOUT])
-    np.testing.assert_array_equal(success, [0, 1, 0, 0, 0, 0])
+    wp.launch(ge.add_gate_success_reward, 7, [arr(gate_done), arr(ep_final), 2.5, reward_wp], device=DEV)
+    success = gate_done * ep_final[:, ge.CLEARED] * (1 - ep_final[:, ge.FELL]) * (1 - ep_final[:, ge.TIMEOUT])
+    np.testing.assert_array_equal(success, [0, 1, 0, 0, 0, 0, 0])
     np.testing.assert_allclose(reward_wp.numpy(), reward + 2.5 * success, rtol=1e-6)
 
 
@@ -151,11 +153,12 @@ def test_gate_episode_ends_merge_into_the_low_levels_as_the_gate_outcome_says(su
     ep_final = np.zeros((n, ge.NUM_EP), np.float32)
     ep_final[:, ge.TIMEOUT] = timeout
     ep_final[:, ge.PASSED] = [0, 1, 0, 0, 1, 0, 0, 0, 0]
+    ep_final[:, ge.CLEARED] = ep_final[:, ge.PASSED]
     ep_final[:, ge.FELL] = [0, 0, 0, 0, 1, 1, 0, 0, 1]
     done, time_out = arr(low_done), arr(low_time_out)
     wp.launch(ge.merge_gate_episode_ends, n, [arr(gate_done), arr(ep_final), arr(parked), arr(fell_now),
                                               success_is_terminal, done, time_out], device=DEV)
-    success = gate_done * ep_final[:, ge.PASSED] * (1 - ep_final[:, ge.FELL]) * (1 - timeout)
+    success = gate_done * ep_final[:, ge.CLEARED] * (1 - ep_final[:, ge.FELL]) * (1 - timeout)
     np.testing.assert_array_equal(success, [0, 1, 0, 0, 0, 0, 0, 0, 0])
     expected = gate_done * (1 - fell_now) * (1 - timeout * (1 - parked)) * (1 - success_is_terminal * success)
     np.testing.assert_array_equal(done.numpy(), np.maximum(low_done, gate_done))
@@ -195,7 +198,7 @@ class Events:
         wp.launch(ge.inner_step_events, n, [
             arr(self.q.ravel()), arr(qd.ravel()), arr(torques), arr(np.broadcast_to(fall, n).astype(np.float32)),
             arr(np.broadcast_to(contact, n).astype(np.int32), int), arr(np.broadcast_to(air, n).astype(np.float32)),
-            arr(feet, wp.vec3), aliengo.FOOT_RADIUS, self.gate, DT, self.post, self.end_on_miss, self.prev,
+            arr(feet, wp.vec3), aliengo.FOOT_RADIUS, aliengo.TRUNK_HALF_LENGTH, self.gate, DT, self.post, self.end_on_miss, self.prev,
             self.energy, self.ep], device=DEV)
         return self.col
 
@@ -245,6 +248,44 @@ def test_episode_ends_post_passage_time_after_passage():
     assert c["passed"][0] == 1
     assert ended_at == 5  # passage at step 0, then 5 steps of 0.02 s
     assert c["time"][0] == pytest.approx(6 * DT)  # the clock stops once the episode ended
+
+
+def test_frame_cleared_only_when_trunk_rear_end_and_every_foot_are_past_its_far_face():
+    """Base centre through the opening at step 0, then staged at x_end. Far face: 2.0 + 0.05 / 2. Worlds: the base
+    0.30 m past the plane, rear feet at the plane (the shipped pair's stop in the frame); the same, feet
+    past, but the trunk's rear end (0.3235 behind) still inside; all past; all past but one rear foot on the near
+    side; all past with the trunk yawed 90 deg (its rear end beside the base, not behind it). numpy reference:
+    the rear end = base - L * heading."""
+    far = 2.0 + 0.5 * GATE[5]
+    x_end = np.array([2.30, 2.30, 2.40, 2.60, 2.10])
+    yaw = np.array([0.0, 0.0, 0.0, 0.0, 0.5 * np.pi])
+    n = len(x_end)
+    feet = np.zeros((n, 4, 3), np.float32)
+    feet[:, :, 0] = x_end[:, None] + [0.25, 0.25, -0.24, -0.24]
+    feet[0, 2:, 0] = 2.0
+    feet[1:, 2:, 0] = far + aliengo.FOOT_RADIUS + 0.01
+    feet[3, 3, 0] = 1.9
+    feet[4, :, 0] = far + aliengo.FOOT_RADIUS + 0.01
+    ev = Events([GATE] * n, post_passage_s=0.1, start=[[1.95, 0.0, 0.55]] * n)
+    half = 0.5 * yaw
+    ev.q[:, 3:7] = np.stack([np.zeros(n), np.zeros(n), np.sin(half), np.cos(half)], 1)  # xyzw, about z
+    ev.step(np.array([[2.05, 0.0, 0.55]] * n, np.float32), feet=feet)
+    for _ in range(6):
+        c = ev.step(np.stack([x_end, np.zeros(n), np.full(n, 0.55)], 1).astype(np.float32), feet=feet)
+    rear_x = x_end - aliengo.TRUNK_HALF_LENGTH * np.cos(yaw)
+    expected = (rear_x > far) & (feet[:, :, 0] - aliengo.FOOT_RADIUS > far).all(1)
+    np.testing.assert_array_equal(expected, [False, False, True, False, True])
+    np.testing.assert_array_equal(c["cleared"], expected)
+    np.testing.assert_array_equal(c["passed"], 1)
+    np.testing.assert_array_equal(c["ended"], 1)  # the run-out ends either way; only a cleared one succeeds
+
+
+def test_frame_not_cleared_without_passage():
+    """Everything far past the far face, but the base crossed the plane above the opening (a miss)."""
+    ev = Events([GATE], end_on_miss=False, start=[[1.9, 0.0, 0.95]])
+    for x in (2.1, 2.6, 3.0):
+        c = ev.step([[x, 0.0, 0.95]])
+    assert c["missed"][0] == 1 and c["cleared"][0] == 0
 
 
 def test_miss_does_not_end_the_episode_when_configured():
@@ -316,6 +357,7 @@ def test_rewards_and_episode_ends_match_numpy(rng):
     ep = np.zeros((n, ge.NUM_EP), np.float32)
     flags = rng.integers(0, 2, (n, 3))
     ep[:, ge.PASSED], ep[:, ge.FELL], ep[:, ge.MISSED] = flags.T
+    ep[:, ge.CLEARED] = flags[:, 0] * rng.integers(0, 2, n)  # only a passage can clear the frame
     ep[:, ge.ENDED] = np.maximum(flags[:, 1], rng.integers(0, 2, n))
     paid_before = rng.integers(0, 2, n) * flags[:, 0]  # the passage term pays once, on the first step after passage
     ep[:, ge.PASSAGE_PAID] = paid_before
@@ -338,7 +380,7 @@ def test_rewards_and_episode_ends_match_numpy(rng):
     d[flags[:, 0] == 1] = [1.0, 0.0, 0.0]
     v = qd[:, :3]
     passage = (flags[:, 0] == 1) & (paid_before == 0)
-    landed = (flags[:, 0] == 1) & (ep[:, ge.ENDED] == 1) & (flags[:, 1] == 0)  # passed, run over, not fallen
+    landed = (ep[:, ge.CLEARED] == 1) & (ep[:, ge.ENDED] == 1) & (flags[:, 1] == 0)  # cleared, run over, not fallen
     new_collisions = ep[:, ge.COLLISIONS] - charged_before
     raw = np.stack([(v * d).sum(1), yaw_angle(d, v), energy, excess, passage, landed, new_collisions], 1)
     np.testing.assert_allclose(terms.numpy(), raw * weights, rtol=1e-4, atol=1e-4)

@@ -100,13 +100,15 @@ def test_a_success_is_a_time_out_unless_a_success_reward_is_paid_in_its_step(suc
     cfg.actions.offset = (0.0, 0.0)
     env = LowUnderGateEnv(cfg, lambda obs: torch.zeros(obs.shape[0], 2), 0.0, success_weight)
     env.gate.ep_t[:, ge.PASSED] = 1.0
+    env.gate.ep_t[:, ge.CLEARED] = torch.tensor([1.0, 0.0])  # world 1 stayed in the frame: stuck, no success
     env.gate.ep_t[:, ge.SINCE_PASSAGE] = cfg.episode.post_passage_s
     for t in range(5):
         _, reward, done, extras = env.step(torch.zeros(2, 12))
         np.testing.assert_array_equal(done.numpy(), [float(t == 4)] * 2)
-    np.testing.assert_array_equal(extras["log"]["/gate/success"].numpy(), [1.0, 1.0])
-    np.testing.assert_array_equal(extras["time_outs"].numpy(), [float(success_weight == 0.0)] * 2)
-    assert (reward.numpy() > success_weight - 1.0).all()  # the success reward on top of a standing step's terms
+    np.testing.assert_array_equal(extras["log"]["/gate/success"].numpy(), [1.0, 0.0])
+    np.testing.assert_array_equal(extras["time_outs"].numpy(), [float(success_weight == 0.0), 1.0])
+    # the success reward on top of a standing step's terms, which both worlds earn alike
+    assert float(reward[0] - reward[1]) == pytest.approx(success_weight, abs=0.3)
 
 
 def test_plain_worlds_park_their_gate_and_keep_the_low_levels_own_command():

@@ -57,7 +57,9 @@ class GateEpisodeConfig:
     # The farthest gate centre (6 m ahead, 1.8 m aside: 6.3 m) is 5 s away at a 1.25 m/s pace (SPEC's pacing band:
     # 0.25 .. 1.57 m/s); an approach averaging under 0.9 m/s cannot pass it and finish the post-passage run in time.
     episode_length_s: float = 8.0
-    post_passage_s: float = 1.0  # land and keep running for this long after passage, then end (termination)
+    # land and keep running for this long after passage, then end (termination); a success must have cleared the
+    # frame (trunk and feet past its far face) by then
+    post_passage_s: float = 1.0
     end_on_miss: bool = True  # crossing the gate plane outside the inner square ends the episode (termination)
 
 
@@ -103,10 +105,11 @@ class GateEnvConfig:
         low.termination.episode_length_s = self.episode.episode_length_s + 1.0
 
 
-def succeeded(passed, fell, timeout):
-    """1 where an episode succeeded: the base passed through the opening and the post-passage run ended without a
-    fall; a pass that the time limit cut short is a time-out. 0/1 flags as floats, arrays or tensors."""
-    return passed * (1.0 - fell) * (1.0 - timeout)
+def succeeded(cleared, fell, timeout):
+    """1 where an episode succeeded: the base passed through the opening, the whole robot cleared the frame (which
+    only a passage can set) and the post-passage run ended without a fall; a pass that the time limit cut short is
+    a time-out. 0/1 flags as floats, arrays or tensors."""
+    return cleared * (1.0 - fell) * (1.0 - timeout)
 
 
 # -- policies at the boundary ----------------------------------------------------------------------------------
@@ -381,7 +384,7 @@ class GateEnv:
         s, e = self.sim, self.cfg.episode
         wp.launch(ge.inner_step_events, self.num_envs, [
             s.state_0.joint_q, s.state_0.joint_qd, s.torques, self.low.terminated, s.gate_contact_points,
-            s.all_feet_air, s.foot_pos_world, aliengo.FOOT_RADIUS, s.gate, self.low_dt, e.post_passage_s,
+            s.all_feet_air, s.foot_pos_world, aliengo.FOOT_RADIUS, aliengo.TRUNK_HALF_LENGTH, s.gate, self.low_dt, e.post_passage_s,
             int(e.end_on_miss), self.prev_pos, self.energy, self.ep], device=self.wp_device)
         if self.gate_source is not None:
             self.gate_source.inner_step(self)
@@ -419,8 +422,8 @@ class GateEnv:
         log = {f"/reward/{name}": sums[:, i] for i, name in enumerate(self.reward_names)}
         fin = self.ep_final_t[done]
         col = {name: fin[:, i] for i, name in enumerate(STAT_NAMES)}
-        log["/gate/success"] = succeeded(col["passed"], col["fell"], col["timeout"])
-        for name in ("passed", "missed", "fell", "timeout", "collisions", "contact_time", "airborne_time",
+        log["/gate/success"] = succeeded(col["cleared"], col["fell"], col["timeout"])
+        for name in ("passed", "cleared", "missed", "fell", "timeout", "collisions", "contact_time", "airborne_time",
                      "peak_speed"):
             log[f"/gate/{name}"] = col[name]
         return log

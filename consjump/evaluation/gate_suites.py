@@ -113,7 +113,7 @@ def first_episodes(env: GateEnv, policy, obs, after_step=None) -> tuple[torch.Te
 def episode_outcome(stats: torch.Tensor) -> dict:
     """One episode's statistics (a row of first_episodes' stats, in STAT_NAMES order) by name, with its success."""
     row = {name: float(value) for name, value in zip(STAT_NAMES, stats.tolist())}
-    row["success"] = bool(succeeded(row["passed"], row["fell"], row["timeout"]) == 1.0)
+    row["success"] = bool(succeeded(row["cleared"], row["fell"], row["timeout"]) == 1.0)
     return row
 
 
@@ -250,7 +250,13 @@ def outcome_counts(rows: list[dict]) -> dict:
             "success_rate": successes / len(rows),
             "success_rate_ci95": list(wilson_interval(successes, len(rows))),
             "falls": int(sum(r["fell"] for r in rows)), "misses": int(sum(r["missed"] for r in rows)),
-            "timeouts": int(sum(r["timeout"] for r in rows))}
+            "timeouts": int(sum(r["timeout"] for r in rows)), "stuck": int(sum(stuck(r) for r in rows))}
+
+
+def stuck(row: dict) -> bool:
+    """Passed, but the run-out ended with part of the robot still behind the frame's far face (and no fall or
+    time-out): the front half through, the rear legs caught behind the lower bar."""
+    return bool(row["passed"] and not row["cleared"] and not row["fell"] and not row["timeout"])
 
 
 def _binned_outcomes(rows: list[dict], value, width: float, key: str) -> list[dict]:
