@@ -164,7 +164,8 @@ def _print_suites(suites: dict) -> None:
         print(f"{name:8s} success {s['successes']}/{s['episodes']} ({100 * s['success_rate']:.1f}%, "
               f"95% interval {100 * lo:.1f} .. {100 * hi:.1f}%), "
               f"collisions/episode {mean_col:.2f}, airborne {air:.2f} s, falls {s['falls']}, misses {s['misses']}, "
-              f"timeouts {s['timeouts']}, stuck {s['stuck']}; passes {s['passes']}, {s['passes_in_flight']} of them in flight")
+              f"timeouts {s['timeouts']}, stuck {s['stuck']}; passes {s['passes']}, {s['passes_in_flight']} of them "
+              "in flight")
         bins = [(d, b) for d, b in reversed(s["approach"].items()) if b["episodes"]]
         print(f"{'':8s} approach, distance to the gate: v_x command / base speed (m/s) "
               + ", ".join(f"{d} {b['v_x_cmd']:.2f} / {b['speed']:.2f}" for d, b in bins))

@@ -548,7 +548,8 @@ def test_passes_in_flight_count_only_crossings_with_a_take_off():
 
     def row(passed, take_off, success):
         return {"gate": [3.0, 0.0, 0.55, 0.8, 0.6, 0.05], "passed": passed, "cleared": float(success),
-                "take_off_distance": take_off, "success": success, "fell": float(passed and not success), "missed": float(not passed),
+                "take_off_distance": take_off, "success": success, "fell": float(passed and not success),
+                "missed": float(not passed),
                 "timeout": 0.0, "collisions": 0.0, "contact_time": 0.0, "airborne_time": 0.3, "peak_speed": 2.0,
                 "min_clearance": 0.01, "v_x_cmd_by_distance": empty, "speed_by_distance": empty}
 

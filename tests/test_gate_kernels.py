@@ -198,8 +198,8 @@ class Events:
         wp.launch(ge.inner_step_events, n, [
             arr(self.q.ravel()), arr(qd.ravel()), arr(torques), arr(np.broadcast_to(fall, n).astype(np.float32)),
             arr(np.broadcast_to(contact, n).astype(np.int32), int), arr(np.broadcast_to(air, n).astype(np.float32)),
-            arr(feet, wp.vec3), aliengo.FOOT_RADIUS, aliengo.TRUNK_HALF_LENGTH, self.gate, DT, self.post, self.end_on_miss, self.prev,
-            self.energy, self.ep], device=DEV)
+            arr(feet, wp.vec3), aliengo.FOOT_RADIUS, aliengo.TRUNK_HALF_LENGTH, self.gate, DT, self.post,
+            self.end_on_miss, self.prev, self.energy, self.ep], device=DEV)
         return self.col
 
     @property

@@ -43,6 +43,16 @@ def test_mass_matches_urdf(one_world):
     assert abs(mass - urdf_mass) / urdf_mass < 0.02
 
 
+def test_trunk_half_length_is_the_collision_box_of_the_model_file(one_world):
+    """frame_cleared puts the trunk's rear end at base - TRUNK_HALF_LENGTH along its heading: the model's box."""
+    trunk = next(g for g in ET.parse(aliengo.MODEL_FILE).getroot().iter("geom") if g.get("name") == "trunk")
+    assert trunk.get("type") == "box"
+    assert float(trunk.get("size").split()[0]) == aliengo.TRUNK_HALF_LENGTH
+    model, _ = one_world
+    labels = [lbl.rsplit("/", 1)[-1] for lbl in model.shape_label]
+    assert model.shape_scale.numpy()[labels.index("trunk")][0] == pytest.approx(aliengo.TRUNK_HALF_LENGTH)
+
+
 def test_limits_and_offsets_match_urdf():
     if not URDF.is_file():
         pytest.skip(f"reference URDF not found at {URDF}")

@@ -384,8 +384,8 @@ class GateEnv:
         s, e = self.sim, self.cfg.episode
         wp.launch(ge.inner_step_events, self.num_envs, [
             s.state_0.joint_q, s.state_0.joint_qd, s.torques, self.low.terminated, s.gate_contact_points,
-            s.all_feet_air, s.foot_pos_world, aliengo.FOOT_RADIUS, aliengo.TRUNK_HALF_LENGTH, s.gate, self.low_dt, e.post_passage_s,
-            int(e.end_on_miss), self.prev_pos, self.energy, self.ep], device=self.wp_device)
+            s.all_feet_air, s.foot_pos_world, aliengo.FOOT_RADIUS, aliengo.TRUNK_HALF_LENGTH, s.gate, self.low_dt,
+            e.post_passage_s, int(e.end_on_miss), self.prev_pos, self.energy, self.ep], device=self.wp_device)
         if self.gate_source is not None:
             self.gate_source.inner_step(self)
         if self.cfg.record_inner_trace:
