@@ -19,7 +19,7 @@ import numpy as np
 import torch
 import warp as wp
 
-from consjump.envs.gate_env import GateEnv, gate_env_config, load_high_level_policy, succeeded
+from consjump.envs.gate_env import GateEnv, gate_env_config, load_high_level_policy, stuck_in_frame, succeeded
 from consjump.evaluation.gate_suites import STAT_NAMES, build_suite, first_episodes
 from consjump.gate_cli import resolve_low_checkpoint
 from consjump.kernels import contacts as ck
@@ -136,12 +136,14 @@ def main() -> None:
         raise SystemExit("--episodes must equal --num-envs: the tally follows one batch of first episodes")
 
     tally, _, col, low_path = probe_random_gates(args.checkpoint, args.low, args.episodes, args.seed, ContactTally)
+    stuck = stuck_in_frame(col["passed"], col["cleared"], col["fell"], col["timeout"]) == 1.0
     outcome = np.where(col["success"], "success", np.where(col["fell"] == 1.0,
-                       np.where(col["passed"] == 1.0, "fell after passing", "fell before passing"), "other"))
+                       np.where(col["passed"] == 1.0, "fell after passing", "fell before passing"),
+                       np.where(stuck, "stuck in the frame", "other")))
 
     print(f"high {args.checkpoint}\nlow {low_path}\n{args.episodes} random gates, seed {args.seed}")
     pairs = sorted({key for counter in tally.steps for key in counter})
-    groups = ("success", "fell after passing", "fell before passing", "other")
+    groups = ("success", "stuck in the frame", "fell after passing", "fell before passing", "other")
     for group in groups:
         worlds = np.flatnonzero(outcome == group)
         if len(worlds) == 0:

@@ -394,6 +394,15 @@ def test_success_needs_the_frame_cleared_and_the_post_passage_run_to_end_without
     assert succeeded(torch.tensor(1.0), torch.tensor(0.0), torch.tensor(0.0)) == 1.0
 
 
+def test_stuck_is_a_pass_whose_run_out_ended_in_the_frame():
+    from consjump.envs.gate_env import stuck_in_frame
+
+    # success; stuck; passed and fell; passed, the time limit; a miss
+    passed, cleared, fell, timeout = (np.array(x, np.float32) for x in (
+        [1, 1, 1, 1, 0], [1, 0, 0, 0, 0], [0, 0, 1, 0, 0], [0, 0, 0, 1, 0]))
+    np.testing.assert_array_equal(stuck_in_frame(passed, cleared, fell, timeout), [0, 1, 0, 0, 0])
+
+
 def test_widened_checkpoint_acts_as_before_and_resumes_with_the_gate_distance(low_ckpt, tmp_path):
     from consjump.envs.gate_env import gate_env_config
     from consjump.training import widen

@@ -112,6 +112,12 @@ def succeeded(cleared, fell, timeout):
     return cleared * (1.0 - fell) * (1.0 - timeout)
 
 
+def stuck_in_frame(passed, cleared, fell, timeout):
+    """1 where a pass's run-out ended with part of the robot still behind the frame's far face and no fall or
+    time-out: the front half through, the rear legs caught behind the lower bar. Flags as in succeeded()."""
+    return passed * (1.0 - cleared) * (1.0 - fell) * (1.0 - timeout)
+
+
 # -- policies at the boundary ----------------------------------------------------------------------------------
 def load_high_level_policy(path: str | os.PathLike, device: str | torch.device = "cpu",
                            gate_distance_obs: bool = False):

@@ -21,7 +21,7 @@ import torch
 
 from consjump.atomic import write_json
 from consjump.config import GateConfig
-from consjump.envs.gate_env import STAT_NAMES, GateEnv, succeeded
+from consjump.envs.gate_env import STAT_NAMES, GateEnv, stuck_in_frame, succeeded
 from consjump.perception.image_io import write_png
 from consjump.perception.loop import CameraGateSource, CameraLoopConfig
 from consjump.perception.plotting import line_chart
@@ -254,9 +254,8 @@ def outcome_counts(rows: list[dict]) -> dict:
 
 
 def stuck(row: dict) -> bool:
-    """Passed, but the run-out ended with part of the robot still behind the frame's far face (and no fall or
-    time-out): the front half through, the rear legs caught behind the lower bar."""
-    return bool(row["passed"] and not row["cleared"] and not row["fell"] and not row["timeout"])
+    """One episode's row (episode_outcome) ended stuck in the frame (gate_env.stuck_in_frame)."""
+    return bool(stuck_in_frame(float(row["passed"]), float(row["cleared"]), float(row["fell"]), float(row["timeout"])))
 
 
 def _binned_outcomes(rows: list[dict], value, width: float, key: str) -> list[dict]:
