@@ -57,10 +57,10 @@ REWARD_TERMS = (
     # steps); with 300 the first passes (5% of episodes) were unlearnt for slower walking. 0.0: SPEC's table.
     ("passage", 1000.0),
     # 1 on the high-level step that ends the post-passage run with the frame cleared and no fall (the episode's
-    # success), else 0. Our
-    # addition: paid at passage alone, the policy learnt to crash through the frame and fall behind it (23% success
-    # of 1000 gates; 8 of 16 lateral trials passed and fell); paid only here, success was too rare to keep the
-    # policy attempting (it stalled at the frame until the time limit in 62% of episodes, TRAINING.md). 0.0: SPEC.
+    # success), else 0. Our addition: paid at passage alone, the policy learnt to crash through the frame and fall
+    # behind it (23% success of 1000 gates; 8 of 16 lateral trials passed and fell); paid only here, success was too
+    # rare to keep the policy attempting (it stalled at the frame until the time limit in 62% of episodes,
+    # TRAINING.md). 0.0: SPEC.
     ("landing", 1000.0),
     # onsets of robot-gate contact in this high-level step. Our addition: the frame is hard, and issue 5 asks for <= 0.3
     # collisions per episode; 10 per onset leaves a clean pass far ahead of a brushed one. 0.0: SPEC's table.
@@ -339,8 +339,8 @@ def inner_step_events(
                 ep[w, ENDED] = 1.0
     elif ep[w, PASSED] != 0.0:
         ep[w, SINCE_PASSAGE] += control_dt
-        if frame_cleared(joint_q, foot_pos_world, foot_radius, trunk_half_length, gate, w):
-            ep[w, CLEARED] = 1.0
+        if ep[w, CLEARED] == 0.0 and frame_cleared(joint_q, foot_pos_world, foot_radius, trunk_half_length, gate, w):
+            ep[w, CLEARED] = 1.0  # it stays set: a robot that cleared the frame has traversed it
         if ep[w, SINCE_PASSAGE] >= post_passage_s - 0.5 * control_dt:
             ep[w, ENDED] = 1.0
     prev_pos[w] = p

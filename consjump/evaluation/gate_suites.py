@@ -255,7 +255,7 @@ def outcome_counts(rows: list[dict]) -> dict:
 
 def stuck(row: dict) -> bool:
     """One episode's row (episode_outcome) ended stuck in the frame (gate_env.stuck_in_frame)."""
-    return bool(stuck_in_frame(float(row["passed"]), float(row["cleared"]), float(row["fell"]), float(row["timeout"])))
+    return bool(stuck_in_frame(row["passed"], row["cleared"], row["fell"], row["timeout"]))
 
 
 def _binned_outcomes(rows: list[dict], value, width: float, key: str) -> list[dict]:
